@@ -1,0 +1,1 @@
+"""bottomfollow code generation: jinja2 templates for the C controller."""

@@ -1,0 +1,1 @@
+"""bottomfollow designer: model, regulator equations, gains, stability, CLI."""

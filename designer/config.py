@@ -1,0 +1,568 @@
+"""Design configuration: typed, frozen, validated once at the boundary.
+
+A configuration is read from a TOML file (stdlib ``tomllib``) into the frozen
+dataclasses below. Every value is checked here, once; the rest of the
+toolchain trusts it. Unknown keys are errors, so that a typo cannot pass
+silently. With no file, :func:`default_config` gives the paper's
+configuration (Tables 1 and 2, ``N = 1``, ``T_x = 100 m``).
+
+Every error is a :class:`ConfigError` whose message names the offending field
+(``section.key``) and says why, on one line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+
+class ConfigError(ValueError):
+    """Invalid configuration; ``str(err)`` is a one-line message naming the field."""
+
+    def __init__(self, field_name: str, why: str) -> None:
+        super().__init__(f"{field_name}: {why}")
+        self.field = field_name
+        self.why = why
+
+
+class CollocationMethod(str, Enum):
+    """How the regulator equations (10) are discretised.
+
+    ORBIT
+        N = 1 only. The exo-system flow of eq. (6) is a rotation, so eq. (10)
+        decouples into one periodic problem per circle ``|xi_osc| = r``. Each
+        half-period is split at the zeros of ``pi_w`` (the kink of ``w|w|``,
+        NOTES item 14) and collocated with Chebyshev-Lobatto points; the
+        circles are Chebyshev points in ``r``. Spectrally accurate.
+    CHEBYSHEV
+        Tensor-product Chebyshev-Lobatto collocation over the oscillating
+        coordinates ``(xi_1 .. xi_2N)`` (NOTES items 4-5). Any ``N``;
+        algebraic convergence because of the kink.
+    PAPER
+        The paper's product Lagrange basis, eq. (15), on the same tensor grid,
+        kept for comparison (badly conditioned, NOTES item 5).
+    """
+
+    ORBIT = "orbit"
+    CHEBYSHEV = "chebyshev"
+    PAPER = "paper"
+
+
+class GainMode(str, Enum):
+    """Where the gains ``K``, ``L1``, ``L2`` come from."""
+
+    GIVEN = "given"
+    LQR = "lqr"
+
+
+# Paper, Table 2.
+TABLE2_K = (22.4, 87.3, -55.2)
+TABLE2_L1 = ((-4.0, 0.0), (-2.6, 0.0), (3.2, 0.0))
+TABLE2_L2 = ((0.0, -0.4), (0.0, -1.4), (0.0, -1.0))
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Vertical-plane vehicle parameters (paper, Table 1).
+
+    Attributes
+    ----------
+    mass : float
+        Vehicle mass ``m`` (kg). Table 1: 30.
+    X_udot, Z_wdot : float
+        Added-mass derivatives (kg). Table 1: -2.2, -4.0.
+    Z_w : float
+        Linear heave damping (kg/s). Table 1: -3.
+    Z_ww : float
+        Quadratic heave damping ``Z_{w|w|}`` (kg/m). Table 1: -12.4.
+    """
+
+    mass: float = 30.0
+    X_udot: float = -2.2
+    Z_wdot: float = -4.0
+    Z_w: float = -3.0
+    Z_ww: float = -12.4
+
+    @property
+    def m_u(self) -> float:
+        """Surge mass ``m_u = m - X_udot`` (kg)."""
+        return self.mass - self.X_udot
+
+    @property
+    def m_w(self) -> float:
+        """Heave mass ``m_w = m - Z_wdot`` (kg)."""
+        return self.mass - self.Z_wdot
+
+
+@dataclass(frozen=True)
+class Mission:
+    """Mission: horizontal speed ``V_d`` (m/s) and altitude ``h_d`` (m); Table 2."""
+
+    V_d: float = 0.5
+    h_d: float = 5.0
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Command saturations (Table 2) and the pitch envelope.
+
+    Attributes
+    ----------
+    u_max : float
+        ``|u_r| <= u_max`` (m/s). Table 2: 1.
+    q_max : float
+        ``|q_r| <= q_max`` (rad/s). Table 2: 0.5.
+    theta_max_deg : float
+        Pitch envelope (deg) the controller keeps the estimated pitch within.
+    altitude_max : float
+        Largest valid altimeter reading (m); larger samples are dropouts.
+    """
+
+    u_max: float = 1.0
+    q_max: float = 0.5
+    theta_max_deg: float = 45.0
+    altitude_max: float = 100.0
+
+
+@dataclass(frozen=True)
+class Exo:
+    """Fourier exo-system, eq. (6).
+
+    Attributes
+    ----------
+    N : int
+        Number of harmonics (Table 2: 1).
+    T_x : float
+        Fourier horizon (m) (Table 2: 100).
+    amplitude : float
+        Largest seabed harmonic amplitude the design must cover (m); the
+        collocation box must contain it.
+    """
+
+    N: int = 1
+    T_x: float = 100.0
+    amplitude: float = 8.0
+
+
+@dataclass(frozen=True)
+class Collocation:
+    """Discretisation of the regulator equations (10).
+
+    Attributes
+    ----------
+    method : CollocationMethod or None
+        ``None`` picks ORBIT for ``N = 1`` and CHEBYSHEV otherwise.
+    half_width : float or None
+        Half-width (m) of the box ``I = [-hw, hw]^(2N)`` over the oscillating
+        exo-states. ``None``: ``box_margin * exo.amplitude``.
+    box_margin : float
+        Factor applied to ``exo.amplitude`` when ``half_width`` is not given.
+    n_points : int or None
+        Points per axis (tensor methods) or per half-period (ORBIT).
+        ``None``: a default by method and ``N``.
+    n_radial : int
+        Circles (ORBIT only).
+    n_test : int
+        Seeded off-grid test points for ``residual_test`` (at least 1000).
+    seed : int
+        Seed of the test points.
+    tol : float
+        Newton tolerance on the max-norm of the collocation residual.
+    """
+
+    method: CollocationMethod | None = None
+    half_width: float | None = 10.0
+    box_margin: float = 1.25
+    n_points: int | None = None
+    n_radial: int = 14
+    n_test: int = 1000
+    seed: int = 1
+    tol: float = 1e-12
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller and observer gains.
+
+    ``mode = "given"`` uses ``K``, ``L1``, ``L2`` as written (Table 2 by
+    default; the signs follow the paper: ``A_p + B_p K`` and ``A + L C``
+    Hurwitz). ``mode = "lqr"`` computes them with python-control from the
+    diagonal weights below (``L`` by duality).
+    """
+
+    mode: GainMode = GainMode.GIVEN
+    K: tuple[float, ...] = TABLE2_K
+    L1: tuple[tuple[float, ...], ...] = TABLE2_L1
+    L2: tuple[tuple[float, ...], ...] = TABLE2_L2
+    Q_K: tuple[float, ...] = (1.0, 1.0, 1.0)
+    R_K: float = 1.0
+    Q_L1: tuple[float, ...] = (1.0, 1.0, 1.0)
+    R_L1: float = 1.0
+    Q_L2: float = 0.01
+    R_L2: float = 1.0
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """Sampling periods (s), Section 5: plant 1 ms, control 10 ms, altimeter 100 ms."""
+
+    dt_control: float = 0.01
+    dt_altimeter: float = 0.1
+    dt_plant: float = 0.001
+    newton_steps: int = 2
+
+
+@dataclass(frozen=True)
+class Autopilot:
+    """First-order inner-loop bandwidths ``lambda_u``, ``lambda_q`` (1/s), eq. (18)."""
+
+    lambda_u: float = 5.0
+    lambda_q: float = 5.0
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Bounds used by the steady-state estimate of eq. (21).
+
+    Attributes
+    ----------
+    noise_depth, noise_altitude : float
+        Bounds of the measurement noise ``b_y`` (m).
+    b_u : float
+        Bound of the surge autopilot disturbance (m/s^2).
+    b_q : float
+        Bound of the pitch-rate autopilot disturbance (rad/s^2).
+    """
+
+    noise_depth: float = 0.05
+    noise_altitude: float = 0.1
+    b_u: float = 0.01
+    b_q: float = 0.01
+
+
+@dataclass(frozen=True)
+class Config:
+    """A complete design configuration."""
+
+    name: str = "paper_real"
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    mission: Mission = field(default_factory=Mission)
+    limits: Limits = field(default_factory=Limits)
+    exo: Exo = field(default_factory=Exo)
+    collocation: Collocation = field(default_factory=Collocation)
+    gains: Gains = field(default_factory=Gains)
+    sampling: Sampling = field(default_factory=Sampling)
+    autopilot: Autopilot = field(default_factory=Autopilot)
+    disturbance: Disturbance = field(default_factory=Disturbance)
+
+    @property
+    def method(self) -> CollocationMethod:
+        """The collocation method actually used."""
+        if self.collocation.method is not None:
+            return self.collocation.method
+        return CollocationMethod.ORBIT if self.exo.N == 1 else CollocationMethod.CHEBYSHEV
+
+    @property
+    def half_width(self) -> float:
+        """Half-width of the collocation box (m)."""
+        if self.collocation.half_width is not None:
+            return self.collocation.half_width
+        return self.collocation.box_margin * self.exo.amplitude
+
+    @property
+    def n_points(self) -> int:
+        """Points per axis (tensor) or per half-period (orbit)."""
+        if self.collocation.n_points is not None:
+            return self.collocation.n_points
+        if self.method is CollocationMethod.ORBIT:
+            return 22
+        return {1: 17, 2: 7, 3: 4}.get(self.exo.N, 3)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as plain data, defaults filled in (for ``design.json``)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if dataclasses.is_dataclass(value):
+                out[f.name] = {k: _plain(v) for k, v in dataclasses.asdict(value).items()}
+            else:
+                out[f.name] = _plain(value)
+        out["derived"] = {
+            "method": self.method.value,
+            "half_width": self.half_width,
+            "n_points": self.n_points,
+        }
+        return out
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Enum):
+        return value.value
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+# ---------------------------------------------------------------- validation
+
+_SECTIONS: dict[str, type] = {
+    "vehicle": Vehicle,
+    "mission": Mission,
+    "limits": Limits,
+    "exo": Exo,
+    "collocation": Collocation,
+    "gains": Gains,
+    "sampling": Sampling,
+    "autopilot": Autopilot,
+    "disturbance": Disturbance,
+}
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(name, f"expected a number, got {type(value).__name__} {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ConfigError(name, f"must be finite, got {value!r}")
+    return out
+
+
+def _integer(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(name, f"expected an integer, got {type(value).__name__} {value!r}")
+    return int(value)
+
+
+def _positive(name: str, value: float) -> None:
+    if value <= 0.0:
+        raise ConfigError(name, f"must be > 0, got {value:g}")
+
+
+def _vector(name: str, value: Any, length: int | None = None) -> tuple[float, ...]:
+    if not isinstance(value, list):
+        raise ConfigError(name, f"expected a list of numbers, got {type(value).__name__}")
+    out = tuple(_number(f"{name}[{i}]", v) for i, v in enumerate(value))
+    if length is not None and len(out) != length:
+        raise ConfigError(name, f"expected {length} numbers, got {len(out)}")
+    return out
+
+
+def _matrix(name: str, value: Any, rows: int, cols: int) -> tuple[tuple[float, ...], ...]:
+    if not isinstance(value, list):
+        raise ConfigError(name, f"expected a {rows} x {cols} list of lists")
+    if len(value) != rows:
+        raise ConfigError(name, f"expected {rows} rows of {cols}, got {len(value)} rows")
+    return tuple(_vector(f"{name}[{i}]", row, cols) for i, row in enumerate(value))
+
+
+def _convert(section: str, key: str, value: Any, default: Any) -> Any:
+    name = f"{section}.{key}"
+    if isinstance(default, Enum) or key == "method":
+        enum_type = CollocationMethod if key == "method" else type(default)
+        if not isinstance(value, str):
+            raise ConfigError(name, f"expected a string, got {type(value).__name__}")
+        try:
+            return enum_type(value)
+        except ValueError:
+            choices = ", ".join(repr(e.value) for e in enum_type)
+            raise ConfigError(name, f"unknown value {value!r}; choose one of {choices}") from None
+    if key in ("L1", "L2"):
+        return value  # shape checked once N is known
+    if isinstance(default, tuple):
+        return _vector(name, value, len(default) if key != "K" else 3)
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(name, "expected true or false")
+        return value
+    if isinstance(default, int) or key in ("n_points",):
+        return _integer(name, value)
+    if isinstance(default, float) or key == "half_width":
+        return _number(name, value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(name, f"expected a string, got {type(value).__name__}")
+        return value
+    raise ConfigError(name, "unsupported value")
+
+
+def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
+    """Build and validate a :class:`Config` from parsed TOML data.
+
+    Raises
+    ------
+    ConfigError
+        On an unknown section or key, a wrong type, or a value out of range.
+    """
+    sections: dict[str, Any] = {}
+    for sec, value in data.items():
+        if sec == "name":
+            if not isinstance(value, str) or not value:
+                raise ConfigError("name", "expected a non-empty string")
+            name = value
+            continue
+        if sec not in _SECTIONS:
+            known = ", ".join(sorted(_SECTIONS))
+            raise ConfigError(sec, f"unknown section; known sections: {known}")
+        if not isinstance(value, dict):
+            raise ConfigError(sec, "expected a table [" + sec + "]")
+        cls = _SECTIONS[sec]
+        defaults = cls()
+        fields = {f.name for f in dataclasses.fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for key, v in value.items():
+            if key not in fields:
+                raise ConfigError(f"{sec}.{key}", f"unknown key; known keys: {', '.join(sorted(fields))}")
+            kwargs[key] = _convert(sec, key, v, getattr(defaults, key))
+        sections[sec] = kwargs
+    gains_kw = sections.get("gains", {})
+    exo = Exo(**sections.get("exo", {}))
+    cfg = Config(
+        name=name,
+        vehicle=Vehicle(**sections.get("vehicle", {})),
+        mission=Mission(**sections.get("mission", {})),
+        limits=Limits(**sections.get("limits", {})),
+        exo=exo,
+        collocation=Collocation(**sections.get("collocation", {})),
+        gains=_gains(gains_kw, exo),
+        sampling=Sampling(**sections.get("sampling", {})),
+        autopilot=Autopilot(**sections.get("autopilot", {})),
+        disturbance=Disturbance(**sections.get("disturbance", {})),
+    )
+    validate(cfg)
+    return cfg
+
+
+def _gains(kw: dict[str, Any], exo: Exo) -> Gains:
+    out = dict(kw)
+    if not isinstance(exo.N, int) or exo.N < 1:
+        raise ConfigError("exo.N", f"must be an integer >= 1, got {exo.N!r}")
+    if "L1" in out:
+        out["L1"] = _matrix("gains.L1", out["L1"], 3, 2)
+    if "L2" in out:
+        out["L2"] = _matrix("gains.L2", out["L2"], 2 * exo.N + 1, 2)
+    return Gains(**out)
+
+
+def validate(cfg: Config) -> None:
+    """Check every range and cross-field rule of ``cfg``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the first offending field.
+    """
+    v = cfg.vehicle
+    _positive("vehicle.mass", v.mass)
+    if v.m_u <= 0:
+        raise ConfigError("vehicle.X_udot", f"gives m_u = m - X_udot = {v.m_u:g} <= 0")
+    if v.m_w <= 0:
+        raise ConfigError("vehicle.Z_wdot", f"gives m_w = m - Z_wdot = {v.m_w:g} <= 0")
+    if v.Z_w >= 0:
+        raise ConfigError("vehicle.Z_w", f"heave damping must be < 0 (dissipative), got {v.Z_w:g}")
+    if v.Z_ww > 0:
+        raise ConfigError("vehicle.Z_ww", f"quadratic damping must be <= 0, got {v.Z_ww:g}")
+    if abs(v.m_w - v.m_u) < 1e-9:
+        raise ConfigError("vehicle.Z_wdot", "m_u = m_w makes the zero dynamics singular (NOTES 7)")
+    _positive("mission.V_d", cfg.mission.V_d)
+    _positive("mission.h_d", cfg.mission.h_d)
+    lim = cfg.limits
+    _positive("limits.u_max", lim.u_max)
+    if lim.u_max < cfg.mission.V_d:
+        raise ConfigError("limits.u_max", f"{lim.u_max:g} m/s is below V_d = {cfg.mission.V_d:g}")
+    _positive("limits.q_max", lim.q_max)
+    if not 0.0 < lim.theta_max_deg < 85.0:
+        raise ConfigError("limits.theta_max_deg", f"must be in (0, 85) deg, got {lim.theta_max_deg:g}")
+    if lim.altitude_max <= cfg.mission.h_d:
+        raise ConfigError("limits.altitude_max", "must exceed mission.h_d")
+    e = cfg.exo
+    if e.N < 1:
+        raise ConfigError("exo.N", f"must be >= 1, got {e.N}")
+    if e.N > 3:
+        raise ConfigError("exo.N", f"at most 3 harmonics are supported, got {e.N}")
+    _positive("exo.T_x", e.T_x)
+    _positive("exo.amplitude", e.amplitude)
+    c = cfg.collocation
+    if c.half_width is not None:
+        _positive("collocation.half_width", c.half_width)
+    _positive("collocation.box_margin", c.box_margin)
+    if cfg.half_width < e.amplitude:
+        raise ConfigError(
+            "collocation.half_width",
+            f"box half-width {cfg.half_width:g} m does not contain the seabed amplitude "
+            f"exo.amplitude = {e.amplitude:g} m",
+        )
+    if cfg.method is CollocationMethod.ORBIT and e.N != 1:
+        raise ConfigError("collocation.method", "'orbit' needs exo.N = 1")
+    if c.n_points is not None and not 3 <= c.n_points <= 64:
+        raise ConfigError("collocation.n_points", f"must be in [3, 64], got {c.n_points}")
+    if not 3 <= c.n_radial <= 64:
+        raise ConfigError("collocation.n_radial", f"must be in [3, 64], got {c.n_radial}")
+    if c.n_test < 1000:
+        raise ConfigError("collocation.n_test", f"must be >= 1000, got {c.n_test}")
+    if not 0 < c.tol < 1e-6:
+        raise ConfigError("collocation.tol", f"must be in (0, 1e-6), got {c.tol:g}")
+    g = cfg.gains
+    if len(g.L2) != 2 * e.N + 1 and g.mode is GainMode.GIVEN:
+        raise ConfigError(
+            "gains.L2", f"has {len(g.L2)} rows but exo.N = {e.N} needs {2 * e.N + 1}; "
+            "give L2 or use gains.mode = 'lqr'",
+        )
+    if g.mode is GainMode.GIVEN:
+        if any(row[1] != 0.0 for row in g.L1):
+            raise ConfigError("gains.L1", "second column (seabed innovation) must be zero, eq. (11a)")
+        if any(row[0] != 0.0 for row in g.L2):
+            raise ConfigError("gains.L2", "first column (depth innovation) must be zero, eq. (11b)")
+    for name in ("Q_K", "Q_L1"):
+        if any(q < 0 for q in getattr(g, name)):
+            raise ConfigError(f"gains.{name}", "weights must be >= 0")
+    for name in ("R_K", "R_L1", "R_L2", "Q_L2"):
+        _positive(f"gains.{name}", getattr(g, name))
+    s = cfg.sampling
+    for name in ("dt_control", "dt_altimeter", "dt_plant"):
+        _positive(f"sampling.{name}", getattr(s, name))
+    if s.dt_altimeter < s.dt_control:
+        raise ConfigError("sampling.dt_altimeter", "must be >= sampling.dt_control")
+    if s.dt_plant > s.dt_control:
+        raise ConfigError("sampling.dt_plant", "must be <= sampling.dt_control")
+    if not 1 <= s.newton_steps <= 10:
+        raise ConfigError("sampling.newton_steps", f"must be in [1, 10], got {s.newton_steps}")
+    _positive("autopilot.lambda_u", cfg.autopilot.lambda_u)
+    _positive("autopilot.lambda_q", cfg.autopilot.lambda_q)
+    d = cfg.disturbance
+    for name in ("noise_depth", "noise_altitude", "b_u", "b_q"):
+        if getattr(d, name) < 0:
+            raise ConfigError(f"disturbance.{name}", "must be >= 0")
+
+
+def default_config() -> Config:
+    """The paper's configuration: Tables 1 and 2, ``N = 1``, ``T_x = 100 m``."""
+    cfg = Config()
+    validate(cfg)
+    return cfg
+
+
+def load_config(path: str | Path | None) -> Config:
+    """Read and validate a TOML configuration; ``None`` gives :func:`default_config`.
+
+    Raises
+    ------
+    ConfigError
+        For a missing or unreadable file, bad TOML, or any invalid value.
+    """
+    if path is None:
+        return default_config()
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError("config", f"file not found: {p}")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError("config", f"cannot read {p}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("config", f"{p} is not valid TOML: {exc}") from None
+    return from_dict(data, name=p.stem)
