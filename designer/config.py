@@ -292,11 +292,9 @@ class Config:
                 out[f.name] = {k: _plain(v) for k, v in dataclasses.asdict(value).items()}
             else:
                 out[f.name] = _plain(value)
-        out["derived"] = {
-            "method": self.method.value,
-            "half_width": self.half_width,
-            "n_points": self.n_points,
-        }
+        # defaults filled in: the resolved method, box and grid
+        out["collocation"].update(method=self.method.value, half_width=self.half_width,
+                                  n_points=self.n_points)
         return out
 
 

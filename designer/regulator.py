@@ -385,6 +385,9 @@ def solve_orbit(cfg: Config, model: Model) -> RegulatorTable:
         "s_weights": cheb.lobatto_weights(M1),
         "phi1": phis,
         "values": np.stack([W, T, A], axis=0),  # (3, n_r, M1)
+        # Interpolated quantity: pi / r, so that pi(0) = 0 exactly and the
+        # mappings are linear at the origin (pi = r g(r, s), g smooth).
+        "values_over_r": np.stack([W, T, A], axis=0) / r_nodes[None, :, None],
     }
     return RegulatorTable(CollocationMethod.ORBIT, 1, hw, model.omega, data, stats)
 
@@ -394,6 +397,8 @@ def orbit_coordinates(table: RegulatorTable, x: np.ndarray) -> tuple[np.ndarray,
 
     ``r = |xi_osc|``, ``phi = atan2(a, b)``, ``s = (phi - phi1(r)) mod 2 pi``;
     on the second half-period ``s -= pi`` and ``sign = -1`` (odd symmetry).
+    The table value is then ``sign * r * sum_kj l_k(r) l_j(s) G[k, j]`` with
+    ``G = values_over_r``.
     """
     d = table.data
     r = np.hypot(x[:, 0], x[:, 1])
@@ -411,9 +416,10 @@ def _orbit_eval(table: RegulatorTable, x: np.ndarray) -> tuple[np.ndarray, np.nd
     d = table.data
     r, s, sign, ell_r = orbit_coordinates(table, x)
     ell_s, dell_s = cheb.basis(s, d["s_nodes"], d["s_weights"])
-    V = d["values"]  # (3, n_r, M1)
-    vals = np.einsum("mk,ckj,mj->mc", ell_r, V, ell_s) * sign[:, None]
-    dvals = np.einsum("mk,ckj,mj->mc", ell_r, V, dell_s) * sign[:, None]
+    G = d["values_over_r"]  # (3, n_r, M1)
+    rs = (r * sign)[:, None]
+    vals = np.einsum("mk,ckj,mj->mc", ell_r, G, ell_s) * rs
+    dvals = np.einsum("mk,ckj,mj->mc", ell_r, G, dell_s) * rs
     omega = float(table.omega[0])
     return vals, omega * dvals
 
@@ -580,7 +586,7 @@ def solve_paper(cfg: Config, model: Model) -> RegulatorTable:
     # Diagonal of D: d/dxi l_i at xi^[i], along S xi^[i] (log-derivative of eq. 15).
     diff = pts[:, None, :] - pts[None, :, :]  # (i, k, j)
     np.einsum("iij->ij", diff)[:] = np.inf
-    Dii = np.sum(flow / 1.0 * np.sum(1.0 / diff, axis=1), axis=1)
+    Dii = np.sum(flow * np.sum(1.0 / diff, axis=1), axis=1)
     v = cfg.vehicle
     V_d = cfg.mission.V_d
     T = ca.SX.sym("th", m)
@@ -597,7 +603,8 @@ def solve_paper(cfg: Config, model: Model) -> RegulatorTable:
     f = ca.Function("wa", [T], [W, A])
     Wv, Av = (np.array(mm).ravel() for mm in f(sol))
     stats["time_s"] = time.perf_counter() - t0
-    data = {"n_points": m, "points": pts, "values": np.stack([Wv, sol, Av], axis=0)}
+    data = {"n_points": m, "points": pts, "values": np.stack([Wv, sol, Av], axis=0),
+            "D_diag": Dii}
     return RegulatorTable(CollocationMethod.PAPER, cfg.exo.N, hw, model.omega, data, stats)
 
 
@@ -620,30 +627,41 @@ def _halton(n: int, d: int) -> np.ndarray:
 
 
 def _paper_eval(table: RegulatorTable, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Evaluate eq. (14) with the basis (15) and its gradient along ``S xi``."""
+    """Evaluate eq. (14) with the basis (15) and its derivative along ``S xi``.
+
+    ``l_k(x) = prod_{i != k} prod_j (x_j - p_ij) / (p_kj - p_ij)`` in
+    log-magnitude and sign form (the products under- and overflow), and
+    ``dl_k/dt = l_k sum_{i != k} sum_j (S x)_j / (x_j - p_ij)``.
+    """
     pts = table.data["points"]
     V = table.data["values"]
-    m = pts.shape[0]
     flow = x @ _osc_S(table).T
-    # l_k(x) = prod_{i != k} prod_j (x_j - p_ij) / (p_kj - p_ij), in log form
     num = x[:, None, :] - pts[None, :, :]  # (e, i, j)
+    hit = np.all(np.abs(num) < 1e-13, axis=2)  # evaluation at a collocation point
+    rows = np.nonzero(hit.any(axis=1))[0]
+    num = np.where(np.abs(num) < 1e-300, 1e-300, num)
     den = pts[:, None, :] - pts[None, :, :]  # (k, i, j)
-    np.einsum("kkj->kj", den)[:] = 1.0
-    log_den = np.sum(np.log(np.abs(den)), axis=(1, 2))
-    sgn_den = np.prod(np.sign(den), axis=(1, 2))
-    log_num_all = np.log(np.abs(num))  # (e, i, j)
-    sgn_num_all = np.sign(num)
-    tot_log = log_num_all.sum(axis=(1, 2))  # (e,)
-    ell = np.empty((x.shape[0], m))
-    dell = np.empty((x.shape[0], m))
-    inv = 1.0 / num  # (e, i, j)
-    grad_all = np.einsum("eij,ej->e", inv, flow)  # sum over all i, j
-    for k in range(m):
-        lg = tot_log - log_num_all[:, k, :].sum(axis=1) - log_den[k]
-        sg = np.prod(sgn_num_all, axis=(1, 2)) / np.prod(sgn_num_all[:, k, :], axis=1) * sgn_den[k]
-        ell[:, k] = sg * np.exp(lg)
-        dell[:, k] = ell[:, k] * (grad_all - inv[:, k, :] @ np.ones(x.shape[1]) * 0.0
-                                  - np.einsum("ej,ej->e", inv[:, k, :], flow))
+    idx = np.arange(pts.shape[0])
+    den[idx, idx, :] = 1.0
+    log_den = np.sum(np.log(np.abs(den)), axis=(1, 2))  # (k,)
+    neg_den = np.sum(den < 0, axis=(1, 2))
+    log_num = np.log(np.abs(num))  # (e, i, j)
+    neg_num = num < 0
+    row_log = log_num.sum(axis=2)  # (e, i)
+    row_neg = neg_num.sum(axis=2)
+    tot_log = row_log.sum(axis=1, keepdims=True)  # (e, 1)
+    tot_neg = row_neg.sum(axis=1, keepdims=True)
+    lg = tot_log - row_log - log_den[None, :]
+    negs = tot_neg - row_neg + neg_den[None, :]
+    ell = np.where(negs % 2 == 1, -1.0, 1.0) * np.exp(lg)  # (e, k)
+    g = np.einsum("eij,ej->ei", 1.0 / num, flow)  # (e, i)
+    dell = ell * (g.sum(axis=1, keepdims=True) - g)
+    for e in rows:  # cardinal values; D of eq. (17) is diagonal (see solve_paper)
+        k = int(np.argmax(hit[e]))
+        ell[e] = 0.0
+        ell[e, k] = 1.0
+        dell[e] = 0.0
+        dell[e, k] = table.data["D_diag"][k]
     return ell @ V.T, dell @ V.T
 
 

@@ -151,21 +151,33 @@ def _blocks(cl: dict[str, Any], lam_u: float, lam_q: float) -> dict[str, np.ndar
 def expm_norm_integral(A: np.ndarray) -> float:
     """``int_0^inf ||exp(A t)||_2 dt`` for Hurwitz ``A`` (trapezoid on a log grid).
 
-    The horizon is where ``||exp(A t)||`` has decayed below 1e-12 of its
-    start; the grid is refined until two successive estimates agree to 1e-6.
+    ``exp(A t)`` is evaluated for the whole grid at once from the
+    eigendecomposition when ``A`` is well diagonalisable (``cond(V) < 1e8``),
+    by ``scipy.linalg.expm`` otherwise. The horizon is ``40 / min(-Re eig)``
+    (decay ``e^-40``); the grid is refined until two estimates agree to 1e-6.
     """
-    rate = float(np.min(-np.linalg.eigvals(A).real))
-    fast = float(np.max(np.abs(np.linalg.eigvals(A))))
+    lam, V = np.linalg.eig(A)
+    rate = float(np.min(-lam.real))
+    fast = float(np.max(np.abs(lam)))
     t_end = 40.0 / rate
+    diag = np.linalg.cond(V) < 1e8
+    Vi = np.linalg.inv(V) if diag else None
+
+    def norms(t: np.ndarray) -> np.ndarray:
+        if Vi is not None:
+            E = np.einsum("ij,tj,jk->tik", V, np.exp(np.outer(t, lam)), Vi)
+            return np.linalg.norm(E, ord=2, axis=(1, 2))
+        return np.array([np.linalg.norm(scipy.linalg.expm(A * tk), 2) for tk in t])
+
     prev = None
-    for npts in (2000, 4000, 8000):
+    est = 0.0
+    for npts in (2000, 4000, 8000, 16000):
         t = np.concatenate([[0.0], np.geomspace(1e-3 / fast, t_end, npts)])
-        vals = np.array([np.linalg.norm(scipy.linalg.expm(A * tk), 2) for tk in t])
-        est = float(np.trapezoid(vals, t))
+        est = float(np.trapezoid(norms(t), t))
         if prev is not None and abs(est - prev) <= 1e-6 * abs(est):
-            return est
+            break
         prev = est
-    return float(est)
+    return est
 
 
 def critical_bandwidth(cl: dict[str, Any], lo: float = 1e-4, hi: float = 1e4) -> float:
