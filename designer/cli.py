@@ -15,7 +15,7 @@ import os
 import shutil
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +43,7 @@ def _progress(enabled: bool) -> Callable[[str], None] | None:
     return say
 
 
-def write_atomic_dir(out: Path, files: dict[str, str | bytes]) -> None:
+def write_atomic_dir(out: Path, files: Mapping[str, str | bytes]) -> None:
     """Write ``files`` into a fresh temporary folder beside ``out``, then move it into place.
 
     An existing ``out`` is replaced only after every file has been written.
@@ -73,6 +73,7 @@ def write_atomic_dir(out: Path, files: dict[str, str | bytes]) -> None:
 def design_files(cfg: Config, progress: Callable[[str], None] | None) -> tuple[dict[str, str], Any]:
     """Run the design and render every output file (nothing written yet)."""
     from codegen.render import render_controller
+
     from designer.design import run_design
 
     if cfg.method is CollocationMethod.PAPER:

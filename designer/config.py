@@ -16,7 +16,7 @@ import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import Enum, StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +30,7 @@ class ConfigError(ValueError):
         self.why = why
 
 
-class CollocationMethod(str, Enum):
+class CollocationMethod(StrEnum):
     """How the regulator equations (10) are discretised.
 
     ORBIT
@@ -53,7 +53,7 @@ class CollocationMethod(str, Enum):
     PAPER = "paper"
 
 
-class GainMode(str, Enum):
+class GainMode(StrEnum):
     """Where the gains ``K``, ``L1``, ``L2`` come from."""
 
     GIVEN = "given"
@@ -289,7 +289,8 @@ class Config:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if dataclasses.is_dataclass(value):
-                out[f.name] = {k: _plain(v) for k, v in dataclasses.asdict(value).items()}
+                out[f.name] = {k.name: _plain(getattr(value, k.name))
+                           for k in dataclasses.fields(value)}
             else:
                 out[f.name] = _plain(value)
         # defaults filled in: the resolved method, box and grid
@@ -414,7 +415,8 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
         kwargs: dict[str, Any] = {}
         for key, v in value.items():
             if key not in fields:
-                raise ConfigError(f"{sec}.{key}", f"unknown key; known keys: {', '.join(sorted(fields))}")
+                known = ", ".join(sorted(fields))
+                raise ConfigError(f"{sec}.{key}", f"unknown key; known keys: {known}")
             kwargs[key] = _convert(sec, key, v, getattr(defaults, key))
         sections[sec] = kwargs
     gains_kw = sections.get("gains", {})
@@ -474,7 +476,8 @@ def validate(cfg: Config) -> None:
         raise ConfigError("limits.u_max", f"{lim.u_max:g} m/s is below V_d = {cfg.mission.V_d:g}")
     _positive("limits.q_max", lim.q_max)
     if not 0.0 < lim.theta_max_deg < 85.0:
-        raise ConfigError("limits.theta_max_deg", f"must be in (0, 85) deg, got {lim.theta_max_deg:g}")
+        raise ConfigError("limits.theta_max_deg",
+                          f"must be in (0, 85) deg, got {lim.theta_max_deg:g}")
     if lim.altitude_max <= cfg.mission.h_d:
         raise ConfigError("limits.altitude_max", "must exceed mission.h_d")
     e = cfg.exo
@@ -512,7 +515,8 @@ def validate(cfg: Config) -> None:
         )
     if g.mode is GainMode.GIVEN:
         if any(row[1] != 0.0 for row in g.L1):
-            raise ConfigError("gains.L1", "second column (seabed innovation) must be zero, eq. (11a)")
+            raise ConfigError("gains.L1",
+                              "second column (seabed innovation) must be zero, eq. (11a)")
         if any(row[0] != 0.0 for row in g.L2):
             raise ConfigError("gains.L2", "first column (depth innovation) must be zero, eq. (11b)")
     for name in ("Q_K", "Q_L1"):

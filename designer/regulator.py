@@ -250,17 +250,17 @@ class NewtonSolver:
         factorisation is faster there.
         """
         if self._jac is None:
-            x, p, g = self._sym
-            self._jac = ca.Function("g_jacobian", [x, p], [ca.jacobian(g, x)])
-        x = x0.copy()
+            xs, ps, gs = self._sym
+            self._jac = ca.Function("g_jacobian", [xs, ps], [ca.jacobian(gs, xs)])
+        x = np.array(x0, dtype=float)
         for it in range(1, 41):
             gv = np.array(self.fun(x, p0)).ravel()
             if np.max(np.abs(gv)) <= self.tol:
                 self.stats["newton_iterations"] = self.stats.get("newton_iterations", 0) + it - 1
                 self.stats.setdefault("solver", "newton")
                 return x
-            J = np.array(self._jac(x, p0).full())
-            x = x - np.linalg.solve(J, gv)
+            J = np.asarray(ca.DM(self._jac(x, p0)).full())
+            x = np.asarray(x - np.linalg.solve(J, gv), dtype=float)
             if not np.all(np.isfinite(x)):
                 break
         raise RuntimeError("newton did not converge")

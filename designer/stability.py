@@ -64,7 +64,8 @@ class Stability:
             "steady_state": self.steady_state,
             "H_u": self.H_u.tolist(),
             "H_q": self.H_q.tolist(),
-            "eig_A11": [[float(e.real), float(e.imag)] for e in np.linalg.eigvals(self.blocks["A11"])],
+            "eig_A11": [[float(e.real), float(e.imag)]
+                        for e in np.linalg.eigvals(self.blocks["A11"])],
         }
 
 

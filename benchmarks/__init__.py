@@ -1,0 +1,1 @@
+"""Benchmarks of bottomfollow (run ``python -m benchmarks``)."""

@@ -1,0 +1,69 @@
+"""Design time per stage for N = 1, 2, 3 against the design-core targets.
+
+Run ``python -m benchmarks.design_timing [--quick]``. Prints one table row per
+``N`` and writes ``benchmarks/results/design_timing.json``. Targets on the
+2-core reference machine: N = 1 under 2 s, N = 2 under 30 s, N = 3 under
+5 minutes (whole design). ``--quick`` runs N = 1 only (for CI).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import platform
+import sys
+from pathlib import Path
+from typing import cast
+
+from designer.config import Exo, GainMode, default_config
+from designer.design import run_design
+
+TARGET_S = {1: 2.0, 2: 30.0, 3: 300.0}
+STAGES = ("model", "gains", "collocation", "residuals", "stability")
+
+
+def measure(N: int) -> dict[str, object]:
+    """Run one design with ``N`` harmonics (paper gains for N = 1, LQR otherwise)."""
+    cfg = default_config()
+    if N != 1:
+        cfg = dataclasses.replace(cfg, exo=Exo(N=N, T_x=100.0, amplitude=8.0),
+                                  gains=dataclasses.replace(cfg.gains, mode=GainMode.LQR))
+    d = run_design(cfg)
+    total = d.timing["total"]
+    return {
+        "N": N,
+        "method": d.table.method.value,
+        "n_points": d.table.n_points,
+        "timing_s": {k: d.timing[k] for k in (*STAGES, "total")},
+        "residual_test": d.residuals["test"],
+        "target_s": TARGET_S[N],
+        "pass": total <= TARGET_S[N],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the table; exit 0 (figures are reported, not asserted)."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="N = 1 only")
+    args = ap.parse_args(argv)
+    rows = [measure(N) for N in ((1,) if args.quick else (1, 2, 3))]
+    head = "| N | method | points | " + " | ".join(STAGES) + " | total (s) | target | |"
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for r in rows:
+        t = cast(dict[str, float], r["timing_s"])
+        cells = " | ".join(f"{t[s]:.3f}" for s in STAGES)
+        ok = "pass" if r["pass"] else "FAIL"
+        print(f"| {r['N']} | {r['method']} | {r['n_points']} | {cells} | {t['total']:.2f} | "
+              f"< {r['target_s']:g} s | {ok} |")
+    out = Path(__file__).resolve().parent / "results"
+    out.mkdir(exist_ok=True)
+    (out / "design_timing.json").write_text(json.dumps(
+        {"machine": platform.platform(), "python": sys.version.split()[0], "rows": rows},
+        indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
