@@ -207,12 +207,13 @@ class NewtonSolver:
 
     SMALL = 1500  # unknowns above which the LAPACK Newton is used
 
-    def __init__(self, x: ca.SX, p: ca.SX, g: ca.SX, tol: float, stats: dict[str, Any]) -> None:
+    def __init__(self, x: ca.SX, p: ca.SX, g: ca.SX, tol: float, stats: dict[str, Any],
+                 max_iter: int = 60) -> None:
         self._sym = (x, p, g)
         self.tol = tol
         self.stats = stats
         self.fun = ca.Function("g", [x, p], [g])
-        opts = {"abstol": tol, "abstolStep": 1e-15, "max_iter": 60, "error_on_fail": True,
+        opts = {"abstol": tol, "abstolStep": 1e-15, "max_iter": max_iter, "error_on_fail": True,
                 "print_iteration": False}
         self._opts = opts
         self._rf: ca.Function | None = None
@@ -502,15 +503,32 @@ def solve_tensor(cfg: Config, model: Model, progress: Any = None) -> RegulatorTa
     stats: dict[str, Any] = {}
     newton = NewtonSolver(T, scale, g, cfg.collocation.tol, stats)
     Pi, _ = linear_regulator(model)
-    steps = [0.25, 0.5, 0.75, 1.0]
-    x0 = (pts_unit * hw * steps[0]) @ Pi[2, 1:]
-    for k, c in enumerate(steps):
+    # Adaptive continuation in amplitude: the box grows from a quarter of its
+    # size; a failed step is halved (down to 1/64 of the box) and retried.
+    c, step = 0.25, 0.25
+    x0 = (pts_unit * hw * c) @ Pi[2, 1:]
+    sol = None
+    steps_done = 0
+    while True:
         if progress is not None:
-            progress(f"collocation: continuation step {k + 1}/{len(steps)} (box x{c:g})")
-        sol = newton(x0, np.array([c * hw]))
-        if k + 1 < len(steps):
-            x0 = sol * steps[k + 1] / c
-    stats["continuation_steps"] = len(steps)
+            progress(f"collocation: continuation step {steps_done + 1} (box x{c:.3g})")
+        try:
+            sol = newton(x0, np.array([c * hw]))
+        except RegulatorError:
+            if sol is None or step < 1.0 / 64:
+                raise
+            c_prev = c - step
+            step /= 2.0
+            c = c_prev + step
+            x0 = sol * c / c_prev
+            continue
+        steps_done += 1
+        if c >= 1.0:
+            break
+        c_next = min(1.0, c + step)
+        x0 = sol * c_next / c
+        c = c_next
+    stats["continuation_steps"] = steps_done
     f = ca.Function("wa", [T, scale], [W, A])
     Wv, Av = (np.array(m).ravel() for m in f(sol, hw))
     stats["time_s"] = time.perf_counter() - t0

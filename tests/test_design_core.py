@@ -301,3 +301,27 @@ def test_given_gain_not_hurwitz_is_config_error() -> None:
                               gains=dataclasses.replace(default_config().gains, K=(1.0, 1.0, 1.0)))
     with pytest.raises(ConfigError, match="gains.K"):
         design_gains(cfg, build_model(cfg))
+
+
+def test_ipopt_fallback_when_newton_fails() -> None:
+    """Newton held to 2 iterations cannot reach 1e-10 on atan(x) = 0.5 from 10
+    (plain Newton diverges there); the IPOPT fallback solves it and says so."""
+    import casadi as ca
+
+    x = ca.SX.sym("x")
+    p = ca.SX.sym("p")
+    stats: dict[str, object] = {}
+    solver = regulator.NewtonSolver(x, p, ca.atan(x) - p, 1e-10, stats, max_iter=2)
+    sol = solver(np.array([10.0]), np.array([0.5]))
+    assert abs(sol[0] - np.tan(0.5)) < 1e-8
+    assert stats["solver"] == "ipopt"
+
+
+def test_continuation_converges_on_fine_sinusoid_grid() -> None:
+    """NOTES item 6: Newton from zero fails for the sinusoid at 21 points per
+    axis; the amplitude continuation converges there."""
+    cfg = load_config(EXAMPLES / "paper_sinusoid.toml")
+    cfg = _coll(cfg, method=CollocationMethod.CHEBYSHEV, n_points=21)
+    d = run_design(cfg)
+    assert d.residuals["collocation"] <= 1e-10
+    assert d.table.info["continuation_steps"] >= 2
