@@ -246,6 +246,44 @@ class Disturbance:
 
 
 @dataclass(frozen=True)
+class Safety:
+    """Safety layer around the regulator (capture, envelope, altimeter faults).
+
+    Attributes
+    ----------
+    depth_error_max : float or None
+        Bound (m) of the depth error ``eta_z - pi_z`` fed to ``K`` in eq. (11c).
+        Within it the regulator is untouched; beyond it the vehicle glides to
+        the target at a bounded pitch. ``None``: ``0.8 theta_env |K_theta| / |K_z|``,
+        so that the steady glide pitch is 80 % of the envelope.
+    pitch_margin_deg : float
+        The envelope acts on the pitch estimate at ``theta_max - margin`` (deg),
+        so that the autopilot's lag keeps the true pitch within ``theta_max``.
+    k_env : float
+        Envelope gain (1/s): ``q_r <= k_env (theta_env - eta_theta)``.
+    gate_m : float
+        Altimeter innovation gate (m): a seabed depth ``depth + altitude`` more
+        than ``gate_m`` from the last accepted one is an outlier ...
+    gate_max_reject : int
+        ... unless ``gate_max_reject`` samples in a row were rejected (a real
+        step in the seabed is accepted after that many samples).
+    outage_s : float
+        Time (s) without a valid altitude after which the outage mode starts:
+        climb ``outage_climb_m`` and hold that depth until the altimeter returns.
+    outage_climb_m : float
+        Climb (m) at the start of an outage.
+    """
+
+    depth_error_max: float | None = None
+    pitch_margin_deg: float = 2.0
+    k_env: float = 2.0
+    gate_m: float = 3.0
+    gate_max_reject: int = 5
+    outage_s: float = 5.0
+    outage_climb_m: float = 5.0
+
+
+@dataclass(frozen=True)
 class Config:
     """A complete design configuration."""
 
@@ -259,6 +297,7 @@ class Config:
     sampling: Sampling = field(default_factory=Sampling)
     autopilot: Autopilot = field(default_factory=Autopilot)
     disturbance: Disturbance = field(default_factory=Disturbance)
+    safety: Safety = field(default_factory=Safety)
 
     @property
     def method(self) -> CollocationMethod:
@@ -319,6 +358,7 @@ _SECTIONS: dict[str, type] = {
     "sampling": Sampling,
     "autopilot": Autopilot,
     "disturbance": Disturbance,
+    "safety": Safety,
 }
 
 
@@ -380,7 +420,7 @@ def _convert(section: str, key: str, value: Any, default: Any) -> Any:
         return value
     if isinstance(default, int) or key in ("n_points",):
         return _integer(name, value)
-    if isinstance(default, float) or key == "half_width":
+    if isinstance(default, float) or key in ("half_width", "depth_error_max"):
         return _number(name, value)
     if isinstance(default, str):
         if not isinstance(value, str):
@@ -432,6 +472,7 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
         sampling=Sampling(**sections.get("sampling", {})),
         autopilot=Autopilot(**sections.get("autopilot", {})),
         disturbance=Disturbance(**sections.get("disturbance", {})),
+        safety=Safety(**sections.get("safety", {})),
     )
     validate(cfg)
     return cfg
@@ -539,6 +580,17 @@ def validate(cfg: Config) -> None:
     for name in ("noise_depth", "noise_altitude", "b_u", "b_q"):
         if getattr(d, name) < 0:
             raise ConfigError(f"disturbance.{name}", "must be >= 0")
+    sf = cfg.safety
+    if sf.depth_error_max is not None:
+        _positive("safety.depth_error_max", sf.depth_error_max)
+    if not 0.0 <= sf.pitch_margin_deg < lim.theta_max_deg:
+        raise ConfigError("safety.pitch_margin_deg", "must be in [0, limits.theta_max_deg)")
+    for name in ("k_env", "gate_m", "outage_s", "outage_climb_m"):
+        _positive(f"safety.{name}", getattr(sf, name))
+    if sf.outage_s < s.dt_altimeter:
+        raise ConfigError("safety.outage_s", "must be >= sampling.dt_altimeter")
+    if not 0 <= sf.gate_max_reject <= 1000:
+        raise ConfigError("safety.gate_max_reject", "must be in [0, 1000]")
 
 
 def default_config() -> Config:

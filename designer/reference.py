@@ -73,11 +73,6 @@ from designer.config import CollocationMethod
 
 #: Schema version of :func:`controller_params`.
 PARAMS_SCHEMA = 1
-#: Pitch-envelope gain ``k_env`` (1/s): ``q_r <= k_env (theta_max - eta_theta)``.
-K_ENV = 2.0
-#: Altitude outage time (s) after which ``BF_FLAG_ALT_OUTAGE`` is raised
-#: (the configuration has no field for it yet; reporting only).
-ALT_OUTAGE_S = 5.0
 #: Bound (deg) of the pitch estimate (at least ``limits.theta_max_deg``).
 THETA_EST_MAX_DEG = 80.0
 #: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.
@@ -101,6 +96,8 @@ FLAGS: dict[str, int] = {
     "REINIT": 1 << 7,
     "ALT_OUTAGE": 1 << 8,
     "BAD_ARGUMENT": 1 << 9,
+    "ALT_OUTLIER": 1 << 10,
+    "DEPTH_ERROR_BOUNDED": 1 << 11,
 }
 
 #: One-line meaning of each flag (emitted beside the C ``#define``).
@@ -113,8 +110,10 @@ FLAG_DOCS: dict[str, str] = {
     "PITCH_ENVELOPE": "q_ref limited by the pitch envelope k_env (+/-theta_max - eta_theta)",
     "TABLE_CLAMPED": "exo-state estimate outside the regulator table, clamped to it",
     "REINIT": "a state was non-finite or beyond state_max: observers re-initialised",
-    "ALT_OUTAGE": "no valid altitude for longer than the outage time",
+    "ALT_OUTAGE": "no valid altitude for longer than the outage time: climb, then hold depth",
     "BAD_ARGUMENT": "NULL controller pointer",
+    "ALT_OUTLIER": "fresh altitude rejected by the innovation gate (outlier)",
+    "DEPTH_ERROR_BOUNDED": "depth error fed to K bounded (capture glide)",
 }
 
 _F_KEYS = ("K", "l1", "l2", "F")
@@ -226,7 +225,16 @@ def controller_params(design: Any) -> dict[str, Any]:
     v = cfg.vehicle
     lim = cfg.limits
     theta_est_max_deg = max(THETA_EST_MAX_DEG, float(lim.theta_max_deg))
-    outage_ratio = ALT_OUTAGE_S / dt
+    sf = cfg.safety
+    theta_env = math.radians(float(lim.theta_max_deg) - float(sf.pitch_margin_deg))
+    K = np.asarray(gains.K, dtype=float)
+    if sf.depth_error_max is not None:
+        e_max = float(sf.depth_error_max)
+    elif K[0] != 0.0:
+        e_max = float(0.8 * theta_env * abs(K[2]) / abs(K[0]))
+    else:
+        e_max = 1.0e6
+    outage_ratio = float(sf.outage_s) / dt
     outage_steps = int(round(outage_ratio)) if abs(outage_ratio - round(outage_ratio)) < 1e-9 \
         else int(math.floor(outage_ratio))
     try:
@@ -258,13 +266,18 @@ def controller_params(design: Any) -> dict[str, Any]:
         "q_max": float(lim.q_max),
         "theta_max": math.radians(float(lim.theta_max_deg)),
         "theta_max_deg": float(lim.theta_max_deg),
-        "k_env": K_ENV,
+        "k_env": float(sf.k_env),
+        "theta_env": theta_env,
+        "e_max": e_max,
+        "gate_m": float(sf.gate_m),
+        "gate_max_reject": int(sf.gate_max_reject),
+        "outage_climb_m": float(sf.outage_climb_m),
         "theta_est_max": math.radians(theta_est_max_deg),
         "altitude_max": float(lim.altitude_max),
         "depth_max": DEPTH_MAX,
         "state_max": STATE_MAX,
         "recenter_m": RECENTER_M,
-        "alt_outage_s": ALT_OUTAGE_S,
+        "alt_outage_s": float(sf.outage_s),
         "alt_outage_steps": outage_steps,
         "alt_age_cap": ALT_AGE_CAP,
         "flags": dict(FLAGS),
@@ -546,7 +559,7 @@ class ReferenceController:
 
     #: Field names of :meth:`snapshot`, as the members of ``struct bf_controller``.
     STATE_FIELDS = ("eta1", "eta2", "z_ref", "q_prev", "z_s_hold", "depth_last", "alt_age_s",
-                    "alt_age_steps")
+                    "z_hold", "alt_age_steps", "reject_count", "outage_active")
 
     def __init__(self, params: dict[str, Any]) -> None:
         p = params
@@ -567,6 +580,11 @@ class ReferenceController:
         self.u_max = float(p["u_max"])
         self.q_max = float(p["q_max"])
         self.theta_max = float(p["theta_max"])
+        self.theta_env = float(p["theta_env"])
+        self.e_max = float(p["e_max"])
+        self.gate_m = float(p["gate_m"])
+        self.gate_max_reject = int(p["gate_max_reject"])
+        self.outage_climb_m = float(p["outage_climb_m"])
         self.k_env = float(p["k_env"])
         self.theta_est_max = float(p["theta_est_max"])
         self.altitude_max = float(p["altitude_max"])
@@ -585,6 +603,9 @@ class ReferenceController:
         self.depth_last = 0.0
         self.alt_age_steps = 0
         self.alt_age_s = 0.0
+        self.z_hold = 0.0
+        self.reject_count = 0
+        self.outage_active = 0
         self.init(0.0, math.nan)
 
     @classmethod
@@ -622,7 +643,10 @@ class ReferenceController:
             "z_s_hold": self.z_s_hold,
             "depth_last": self.depth_last,
             "alt_age_s": self.alt_age_s,
+            "z_hold": self.z_hold,
             "alt_age_steps": self.alt_age_steps,
+            "reject_count": self.reject_count,
+            "outage_active": self.outage_active,
         }
 
     def restore(self, snap: dict[str, Any]) -> None:
@@ -639,6 +663,9 @@ class ReferenceController:
         self.depth_last = float(snap["depth_last"])
         self.alt_age_s = float(snap["alt_age_s"])
         self.alt_age_steps = int(snap["alt_age_steps"])
+        self.z_hold = float(snap["z_hold"])
+        self.reject_count = int(snap["reject_count"])
+        self.outage_active = int(snap["outage_active"])
 
     def _depth_ok(self, depth: float) -> bool:
         return math.isfinite(depth) and abs(depth) <= self.depth_max
@@ -651,6 +678,9 @@ class ReferenceController:
         self.eta1 = [(self.depth_last - self.z_ref) + self.h_d, 0.0, 0.0]
         self.eta2 = [self.z_s_hold] + [0.0] * (self.n_xi - 1)
         self.q_prev = 0.0
+        self.reject_count = 0
+        self.outage_active = 0
+        self.z_hold = self.eta1[0]
 
     def init(self, depth: float, altitude: float) -> None:
         """Start the observers from the first measurements (``bf_init``).
@@ -760,11 +790,24 @@ class ReferenceController:
         else:
             reinit = True
         depth_used = dz if depth_ok else self.eta1[0] - h_d
-        # 3. altitude
+        # 3. altitude: validity, innovation gate, outage
         if fresh:
             if self._alt_ok(altitude):
-                self.z_s_hold = depth_used + altitude
-                self.alt_age_steps = 0
+                cand = depth_used + altitude
+                in_outage = self.alt_age_steps > self.outage_steps
+                jump = abs(cand - self.z_s_hold)
+                if (not in_outage) and jump > self.gate_m \
+                        and self.reject_count < self.gate_max_reject:
+                    flags |= fl["ALT_OUTLIER"]
+                    self.reject_count += 1
+                    self._age()
+                else:
+                    if in_outage:
+                        self.eta2 = [cand] + [0.0] * (self.n_xi - 1)
+                    self.z_s_hold = cand
+                    self.alt_age_steps = 0
+                    self.reject_count = 0
+                    self.outage_active = 0
             else:
                 flags |= fl["ALT_INVALID"]
                 self._age()
@@ -773,6 +816,9 @@ class ReferenceController:
             self._age()
         if self.alt_age_steps > self.outage_steps:
             flags |= fl["ALT_OUTAGE"]
+            if not self.outage_active:
+                self.outage_active = 1
+                self.z_hold = self.eta1[0] - self.outage_climb_m
         self.alt_age_s = float(self.alt_age_steps) * self.dt
         z_s = self.z_s_hold
         # 4. seabed observer (innovation form of eta2+ = M2 eta2 + m2 z_s)
@@ -808,6 +854,7 @@ class ReferenceController:
             self.eta1[0] = self.eta1[0] - applied
             self.eta2[0] = self.eta2[0] - applied
             self.z_s_hold = self.z_s_hold - applied
+            self.z_hold = self.z_hold - applied
         # 7. law
         u, q, flags = self._law(flags)
         self.q_prev = q
@@ -817,21 +864,32 @@ class ReferenceController:
         fl = self.flags
         eta1 = self.eta1
         eta2 = self.eta2
-        pz = 0.0
-        for i in range(self.n_xi):
-            pz = pz + self.F[i] * eta2[i]
-        pw, pth, alpha, clamped = self.table(eta2[1:])
-        if clamped:
-            flags |= fl["TABLE_CLAMPED"]
+        if self.outage_active:
+            # outage: hold depth z_hold over an assumed flat seabed
+            pz, pw, pth, alpha = self.z_hold, 0.0, 0.0, 0.0
+        else:
+            pz = 0.0
+            for i in range(self.n_xi):
+                pz = pz + self.F[i] * eta2[i]
+            pw, pth, alpha, clamped = self.table(eta2[1:])
+            if clamped:
+                flags |= fl["TABLE_CLAMPED"]
         K = self.K
+        ez = eta1[0] - pz
+        if ez > self.e_max:
+            ez = self.e_max
+            flags |= fl["DEPTH_ERROR_BOUNDED"]
+        elif ez < -self.e_max:
+            ez = -self.e_max
+            flags |= fl["DEPTH_ERROR_BOUNDED"]
         q = alpha
-        q = q + K[0] * (eta1[0] - pz)
+        q = q + K[0] * ez
         q = q + K[1] * (eta1[1] - pw)
         q = q + K[2] * (eta1[2] - pth)
         th = eta1[2]
         u = (self.V_d - eta1[1] * math.sin(th)) / math.cos(th)
-        up = self.k_env * (self.theta_max - th)
-        lo = self.k_env * (-self.theta_max - th)
+        up = self.k_env * (self.theta_env - th)
+        lo = self.k_env * (-self.theta_env - th)
         if q > up:
             q = up
             flags |= fl["PITCH_ENVELOPE"]

@@ -450,7 +450,8 @@ def measurement_sequence(n: int, seed: int, jump: float = 15.0
     and 3 s later down again;
     1 % NaN, 0.3 % 2e4 m, a few +/-Inf. Altitude: seabed 48 m +/- 12 m minus
     depth plus noise, fresh every 10th step (100 ms altimeter), 5 % NaN, 2 %
-    150 m (> altitude_max), 1 % negative, an 8 s outage.
+    150 m (> altitude_max), 1 % negative, 2 % outliers of +/-10 m (the
+    innovation gate), an 8 s outage.
     """
     rng = np.random.default_rng(seed)
     k = np.arange(n)
@@ -470,6 +471,8 @@ def measurement_sequence(n: int, seed: int, jump: float = 15.0
     alt[u2 < 0.05] = np.nan
     alt[(u2 > 0.05) & (u2 < 0.07)] = 150.0
     alt[(u2 > 0.07) & (u2 < 0.08)] = -1.0
+    outlier = (u2 > 0.08) & (u2 < 0.1)
+    alt[outlier] += np.where(rng.random(int(outlier.sum())) < 0.5, -10.0, 10.0)
     fresh[n // 2: n // 2 + 800] = False
     return depth, alt, fresh
 
@@ -515,7 +518,14 @@ def _compare_sequence(design: Design, builds: Builds, n: int, seed: int, jump: f
                 assert np.array_equal(fc, fp)
                 assert cmd <= TOL_DOUBLE and st <= TOL_DOUBLE, (cc, cmd, st)
             else:
+                # Over a long open-loop sequence the float states drift from
+                # the double ones by ~1e-5 (rounding integrated by the
+                # observers), and K (up to 87 (rad/s) per (m/s)) amplifies
+                # that in q_ref. So the float commands are checked one step
+                # at a time from the C controller's own state (the rounding
+                # of one step), and the trajectories by the state drift.
                 assert np.mean(fc != fp) < 0.01
+                cmd = _one_step_float(design, builds, cc, seq, params)
                 assert cmd <= TOL_FLOAT, (cc, cmd)
                 assert st <= 10 * TOL_FLOAT, (cc, st)  # states in m, measured ~1e-4
             errs[f"{cc}/{real}/cmd"] = cmd
@@ -523,10 +533,48 @@ def _compare_sequence(design: Design, builds: Builds, n: int, seed: int, jump: f
     return errs
 
 
+def _one_step_float(design: Design, builds: Builds, cc: str, seq: tuple[np.ndarray, ...],
+                    params: dict[str, Any]) -> float:
+    """Max relative command difference of single float steps, Python started
+    from the C controller's state before each step."""
+    depth, alt, fresh = seq
+    cast = _cast("float")
+    c = builds.controller(design, "float", cc)
+    r = ReferenceController(params)
+    c.init(cast(depth[0]) if math.isfinite(depth[0]) else 30.0, cast(alt[0]))
+    worst = 0.0
+    for k in range(len(depth)):
+        r.restore(c.snapshot())
+        oc = c.step(cast(depth[k]), cast(alt[k]), bool(fresh[k]))
+        op = r.step(cast(depth[k]), cast(alt[k]), bool(fresh[k]))
+        for i in (0, 1):
+            worst = max(worst, abs(oc[i] - op[i]) / max(1.0, abs(op[i])))
+    return worst
+
+
 def test_random_sequences_c_matches_python(paper: Design, builds: Builds) -> None:
     """10,000 steps (100 s) of hostile-but-plausible measurements; see module docstring."""
-    errs = _compare_sequence(paper, builds, 10_000, seed=1)
+    errs = _compare_sequence(paper, builds, 10_000, seed=1, exclude=frozenset({"TABLE_CLAMPED"}))
     print("C vs Python, random sequence (paper):", errs)
+
+
+def test_table_clamp_flag_c_and_python(paper: Design, builds: Builds) -> None:
+    """An exo-state estimate far outside the table is clamped, flagged, and the
+    commands stay finite, identically in C and Python."""
+    params = controller_params(paper)
+    for real in REALS:
+        c = builds.controller(paper, real)
+        r = ReferenceController(params)
+        for ctl in (c, r):
+            ctl.init(40.0, 5.0)
+        c.poke(4, 80.0)
+        snap = c.snapshot()
+        r.restore(snap)
+        oc, orf = c.step(40.0, 5.0, True), r.step(40.0, 5.0, True)
+        assert oc[2] & FLAGS["TABLE_CLAMPED"] and orf[2] & FLAGS["TABLE_CLAMPED"]
+        assert oc[2] == orf[2]
+        tol = TOL_DOUBLE if real == "double" else TOL_FLOAT
+        assert abs(oc[0] - orf[0]) <= tol and abs(oc[1] - orf[1]) <= tol
 
 
 def _plant(design: Design) -> Callable[..., list[float]]:
