@@ -272,6 +272,11 @@ class Safety:
         climb ``outage_climb_m`` and hold that depth until the altimeter returns.
     outage_climb_m : float
         Climb (m) at the start of an outage.
+    floor_m : float
+        Altitude floor (m): when the measured altitude is more than
+        ``floor_m`` below ``h_d`` while the regulator's depth error says less
+        (the seabed observer lags on steep terrain), the measured deficit
+        drives ``K`` instead.
     """
 
     depth_error_max: float | None = None
@@ -281,6 +286,7 @@ class Safety:
     gate_max_reject: int = 5
     outage_s: float = 5.0
     outage_climb_m: float = 5.0
+    floor_m: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -585,7 +591,7 @@ def validate(cfg: Config) -> None:
         _positive("safety.depth_error_max", sf.depth_error_max)
     if not 0.0 <= sf.pitch_margin_deg < lim.theta_max_deg:
         raise ConfigError("safety.pitch_margin_deg", "must be in [0, limits.theta_max_deg)")
-    for name in ("k_env", "gate_m", "outage_s", "outage_climb_m"):
+    for name in ("k_env", "gate_m", "outage_s", "outage_climb_m", "floor_m"):
         _positive(f"safety.{name}", getattr(sf, name))
     if sf.outage_s < s.dt_altimeter:
         raise ConfigError("safety.outage_s", "must be >= sampling.dt_altimeter")

@@ -98,6 +98,7 @@ FLAGS: dict[str, int] = {
     "BAD_ARGUMENT": 1 << 9,
     "ALT_OUTLIER": 1 << 10,
     "DEPTH_ERROR_BOUNDED": 1 << 11,
+    "ALT_FLOOR": 1 << 12,
 }
 
 #: One-line meaning of each flag (emitted beside the C ``#define``).
@@ -108,12 +109,13 @@ FLAG_DOCS: dict[str, str] = {
     "Q_SATURATED": "q_ref limited to +/- q_max",
     "U_SATURATED": "u_ref limited to +/- u_max",
     "PITCH_ENVELOPE": "q_ref limited by the pitch envelope k_env (+/-theta_max - eta_theta)",
-    "TABLE_CLAMPED": "exo-state estimate outside the regulator table, clamped to it",
+    "TABLE_CLAMPED": "exo-state estimate outside the table: simple law on the measured seabed",
     "REINIT": "a state was non-finite or beyond state_max: observers re-initialised",
     "ALT_OUTAGE": "no valid altitude for longer than the outage time: climb, then hold depth",
     "BAD_ARGUMENT": "NULL controller pointer",
     "ALT_OUTLIER": "fresh altitude rejected by the innovation gate (outlier)",
     "DEPTH_ERROR_BOUNDED": "depth error fed to K bounded (capture glide)",
+    "ALT_FLOOR": "measured altitude deficit drives K (seabed estimate lags or is off the table)",
 }
 
 _F_KEYS = ("K", "l1", "l2", "F")
@@ -272,6 +274,7 @@ def controller_params(design: Any) -> dict[str, Any]:
         "gate_m": float(sf.gate_m),
         "gate_max_reject": int(sf.gate_max_reject),
         "outage_climb_m": float(sf.outage_climb_m),
+        "floor_m": float(sf.floor_m),
         "theta_est_max": math.radians(theta_est_max_deg),
         "altitude_max": float(lim.altitude_max),
         "depth_max": DEPTH_MAX,
@@ -585,6 +588,7 @@ class ReferenceController:
         self.gate_m = float(p["gate_m"])
         self.gate_max_reject = int(p["gate_max_reject"])
         self.outage_climb_m = float(p["outage_climb_m"])
+        self.floor_m = float(p["floor_m"])
         self.k_env = float(p["k_env"])
         self.theta_est_max = float(p["theta_est_max"])
         self.altitude_max = float(p["altitude_max"])
@@ -873,7 +877,10 @@ class ReferenceController:
                 pz = pz + self.F[i] * eta2[i]
             pw, pth, alpha, clamped = self.table(eta2[1:])
             if clamped:
+                # off the table the regulator mappings do not hold: the
+                # simpler law of Section 5 on the measured seabed depth
                 flags |= fl["TABLE_CLAMPED"]
+                pz, pw, pth, alpha = self.z_s_hold, 0.0, 0.0, 0.0
         K = self.K
         ez = eta1[0] - pz
         if ez > self.e_max:
@@ -882,6 +889,12 @@ class ReferenceController:
         elif ez < -self.e_max:
             ez = -self.e_max
             flags |= fl["DEPTH_ERROR_BOUNDED"]
+        if not self.outage_active:
+            # altitude floor: eta_z - z_s = h_d - (estimated altitude)
+            deficit = (eta1[0] - self.z_s_hold) - self.floor_m
+            if deficit > ez:
+                ez = deficit if deficit < 5.0 * self.e_max else 5.0 * self.e_max
+                flags |= fl["ALT_FLOOR"]
         q = alpha
         q = q + K[0] * ez
         q = q + K[1] * (eta1[1] - pw)

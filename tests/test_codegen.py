@@ -713,7 +713,7 @@ def test_n2_design_generates_compiles_and_matches(n2: Design, builds: Builds) ->
     # open-loop controller's pitch estimate to its 80 deg clamp and the estimates
     # run away (bounded only by state_max), where float and double part ways
     errs = _compare_sequence(n2, builds, 3000, seed=2, jump=0.0,
-                             exclude=frozenset({"TABLE_CLAMPED", "U_SATURATED"}))
+                             exclude=frozenset({"TABLE_CLAMPED", "U_SATURATED", "ALT_FLOOR"}))
     sb = portsmouth_transect()
 
     def seabed(x: float) -> float:
