@@ -53,10 +53,24 @@ Signals: ``depth`` (m, positive down), ``altitude`` (m above the seabed),
    depth.
 7. Law: ``pi_z = F eta2``; ``(pi_w, pi_theta, alpha_q) = table(eta2[1:])``;
    ``q_r = alpha_q + K (eta1 - [pi_z, pi_w, pi_theta])`` (eq. 11c);
-   ``u_r = (V_d - eta_w sin eta_theta) / cos eta_theta`` (eq. 13). Pitch
-   envelope ``k_env (-theta_max - eta_theta) <= q_r <= k_env (theta_max -
-   eta_theta)``, then ``|q_r| <= q_max``, ``|u_r| <= u_max``; a final guard
-   replaces anything still out of range (NaN) by ``q_r = 0``, ``u_r = V_d``.
+   ``u_r = (V_d - eta_w sin eta_theta) / cos eta_theta`` (eq. 13).
+8. Safety layer (``[safety]`` of the configuration), which leaves the law
+   untouched near the target:
+   - the depth error ``eta_z - pi_z`` fed to ``K`` is bounded by ``e_max``
+     (far from the target the vehicle glides to it at a bounded pitch);
+   - altitude floor: if ``eta_z - z_s - floor_m`` (the measured altitude
+     deficit) exceeds that error, it replaces it (capped at ``5 e_max``);
+   - off the table (the exo-state estimate clamped), the simpler law of
+     Section 5 on the measured seabed: ``pi = [z_s, 0, 0]``, ``alpha_q = 0``;
+   - altimeter innovation gate: a seabed depth more than ``gate_m`` from the
+     last accepted one is rejected, unless ``gate_max_reject`` were rejected
+     in a row; after ``outage_s`` without a valid altitude the law holds a
+     depth ``outage_climb_m`` above the depth at the start of the outage, and
+     the first valid sample afterwards re-seeds ``eta2``;
+   - pitch envelope ``k_env (-theta_env - eta_theta) <= q_r <= k_env
+     (theta_env - eta_theta)`` with ``theta_env = theta_max - margin``;
+   then ``|q_r| <= q_max``, ``|u_r| <= u_max``; a final guard replaces
+   anything still out of range (NaN) by ``q_r = 0``, ``u_r = V_d``.
 """
 
 from __future__ import annotations
@@ -108,7 +122,7 @@ FLAG_DOCS: dict[str, str] = {
     "DEPTH_INVALID": "depth NaN/Inf or |depth| > depth_max: observer ran open loop",
     "Q_SATURATED": "q_ref limited to +/- q_max",
     "U_SATURATED": "u_ref limited to +/- u_max",
-    "PITCH_ENVELOPE": "q_ref limited by the pitch envelope k_env (+/-theta_max - eta_theta)",
+    "PITCH_ENVELOPE": "q_ref limited by the pitch envelope k_env (+/-theta_env - eta_theta)",
     "TABLE_CLAMPED": "exo-state estimate outside the table: simple law on the measured seabed",
     "REINIT": "a state was non-finite or beyond state_max: observers re-initialised",
     "ALT_OUTAGE": "no valid altitude for longer than the outage time: climb, then hold depth",

@@ -126,3 +126,48 @@ def test_console_script_help_and_progress(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     for stage in ("[model]", "[gains]", "[collocation]", "[residuals]", "[stability]"):
         assert stage in r.stderr
+
+
+@pytest.mark.parametrize(("label", "csv", "words"), [
+    ("missing column", "x_m,depth\n0,10\n1,10\n", "depth_m"),
+    ("NaN row", "x_m,depth_m\n0,10\n1,nan\n2,10\n", "non-finite"),
+    ("not numeric", "x_m,depth_m\n0,10\n1,ten\n", "row"),
+    ("decreasing x", "x_m,depth_m\n0,10\n2,10\n1,10\n", "increasing"),
+    ("empty", "", "empty"),
+])
+def test_simulate_bad_seabed_files(label: str, csv: str, words: str, tmp_path: Path,
+                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """End to end: a bad seabed CSV exits 2 with one line naming the file."""
+    bad = tmp_path / "bad.csv"
+    bad.write_text(csv)
+    for cmd in (["simulate", "--seabed", str(bad)],
+                ["montecarlo", "--seabed", str(bad), "--runs", "2"]):
+        assert main(cmd) == 2, label
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "bad.csv" in err[0] and words in err[0], err
+
+
+def test_simulate_resamples_non_uniform_csv(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    """A non-uniformly spaced CSV is resampled (documented) and runs."""
+    xs = [0.0]
+    while xs[-1] < 400:
+        xs.append(xs[-1] + (0.7 if len(xs) % 2 else 1.3))
+    f = tmp_path / "uneven.csv"
+    f.write_text("x_m,depth_m\n" + "".join(f"{x},{30 + 0.5 * (x % 7 > 3)}\n" for x in xs))
+    assert main(["simulate", "--seabed", str(f), "--t-final", "50", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["t_f"] == pytest.approx(50.0)
+
+
+@pytest.mark.parametrize("cmd", [["simulate", "--seabed", "sinusoid"],
+                                 ["montecarlo", "--seabed", "sinusoid", "--runs", "2"]])
+def test_simulate_bad_config(cmd: list[str], tmp_path: Path,
+                             capsys: pytest.CaptureFixture[str]) -> None:
+    """simulate and montecarlo: a missing or invalid CONFIG exits 2 naming the field."""
+    assert main([cmd[0], str(tmp_path / "none.toml"), *cmd[1:]]) == 2
+    assert "not found" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[mission]\nV_d = -1.0\n")
+    assert main([cmd[0], str(bad), *cmd[1:]]) == 2
+    assert "mission.V_d" in capsys.readouterr().err
