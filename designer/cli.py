@@ -73,7 +73,6 @@ def write_atomic_dir(out: Path, files: Mapping[str, str | bytes]) -> None:
 def design_files(cfg: Config, progress: Callable[[str], None] | None) -> tuple[dict[str, str], Any]:
     """Run the design and render every output file (nothing written yet)."""
     from codegen.render import render_controller
-
     from designer.design import run_design
 
     if cfg.method is CollocationMethod.PAPER:
