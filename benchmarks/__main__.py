@@ -1,16 +1,203 @@
-"""``python -m benchmarks [--quick]``: every benchmark, figures printed."""
+"""``python -m benchmarks [--quick]``: every benchmark, one results table.
+
+Runs, in order:
+
+1. design time per stage for N = 1, 2, 3 (:mod:`benchmarks.design_timing`),
+   targets N = 1 < 2 s, N = 2 < 30 s, N = 3 < 5 min;
+2. regulator residual against grid size, with a PNG plot
+   (:mod:`benchmarks.design_grid`);
+3. the generated C step for each design: instructions (callgrind) and time
+   per ``bf_step``, double and float, sizes; the Python reference and a
+   CasADi-generated baseline side by side (:mod:`benchmarks.c_step`);
+4. closed-loop simulation speed and Monte Carlo throughput
+   (:mod:`benchmarks.simulation`).
+
+Writes ``benchmarks/results/results.json`` (every figure, the raw data and
+the machine), ``benchmarks/results/results.md`` (the table) and
+``benchmarks/results/design_timing.json`` (as ``python -m
+benchmarks.design_timing``), and prints the table. ``--quick`` (CI, seconds):
+N = 1 only, a coarse grid sweep, short C runs with gcc only, and a 4-run
+Monte Carlo extrapolated to 100 runs. Exit status 0 whatever the figures
+(they are reported, not asserted) unless ``--strict`` is given, then 1 if a
+target fails; 2 on bad usage.
+"""
 
 from __future__ import annotations
 
+import argparse
+import json
 import sys
+import tempfile
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
-from benchmarks import design_timing
+from benchmarks import c_step, design_grid, design_timing, simulation
+from benchmarks.common import (
+    FAIL,
+    PASS,
+    RESULTS_DIR,
+    Row,
+    Section,
+    fmt_s,
+    machine_info,
+    machine_line,
+    markdown_table,
+    verdict,
+)
+
+
+def _say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _guarded(name: str, fn: Callable[[], Section]) -> Section:
+    """Run one benchmark; a crash becomes a skipped row (with the traceback on stderr)."""
+    t0 = time.perf_counter()
+    _say(f"[benchmarks] {name} ...")
+    try:
+        sec = fn()
+    except Exception as exc:  # one broken part must not hide the others' figures
+        traceback.print_exc()
+        sec = Section(name)
+        sec.skip(name, f"benchmark failed: {exc!r}")
+    _say(f"[benchmarks] {name} done in {time.perf_counter() - t0:.1f} s")
+    return sec
+
+
+def design_section(Ns: tuple[int, ...], designs: dict[int, Any]) -> Section:
+    """Design time per stage; fills ``designs`` (N -> Design) for the later parts."""
+    sec = Section("design")
+    rows = []
+    for N in Ns:
+        try:
+            row, d = design_timing.measure_design(N)
+        except Exception as exc:  # e.g. RegulatorError: report, keep the other N
+            traceback.print_exc()
+            sec.skip(f"N={N} design", f"design failed: {exc!r}",
+                     f"< {design_timing.TARGET_S[N]:g} s")
+            continue
+        rows.append(row)
+        designs[N] = d
+        t = d.timing
+        stages = ", ".join(f"{s} {t[s]:.2f}" for s in design_timing.STAGES)
+        sec.add(f"N={N} design total ({row['method']}, {row['n_points']} points; {stages} s)",
+                fmt_s(t["total"]), f"< {design_timing.TARGET_S[N]:g} s",
+                verdict(t["total"] <= design_timing.TARGET_S[N]))
+    sec.data = {"rows": rows}
+    path = design_timing.write_json(rows)
+    sec.notes.append(f"also written: {path}")
+    return sec
+
+
+def c_sections(designs: dict[int, Any], quick: bool, work_root: Path) -> list[Section]:
+    """The C-step benchmark for each design."""
+    from codegen.render import render_controller
+    from designer.reference import controller_params
+
+    settings = c_step.Settings.quick() if quick else c_step.Settings()
+    compilers = [c for c in c_step.available_compilers() if not quick or c == "gcc"]
+    out = []
+    for N, d in sorted(designs.items()):
+        def one(N: int = N, d: Any = d) -> Section:
+            return c_step.bench_design(f"N={N}", controller_params(d), render_controller(d),
+                                       work_root / f"N{N}", settings, default=N == 1,
+                                       compilers=compilers)
+        out.append(_guarded(f"C step N={N}", one))
+    return out
+
+
+def write_results(sections: list[Section], machine: dict[str, Any], args: argparse.Namespace,
+                  wall_s: float, out_dir: Path) -> tuple[Path, Path, str]:
+    """``results.json`` and ``results.md``; returns their paths and the markdown text."""
+    rows: list[Row] = [r for s in sections for r in s.rows]
+    rows.append(Row("all", "benchmark wall time" + (" (--quick)" if args.quick else ""),
+                    fmt_s(wall_s)))
+    failed = [r for r in rows if r.status == FAIL]
+    passed = [r for r in rows if r.status == PASS]
+    notes = [n for s in sections for n in s.notes]
+    head = [
+        "# Benchmarks" + (" (quick mode)" if args.quick else ""),
+        "",
+        f"Machine: {machine_line(machine)}; load average at start "
+        f"{machine['load_average_at_start']}.",
+        "",
+        f"Command: `python -m benchmarks{' --quick' if args.quick else ''}`; "
+        f"{len(passed)} targets pass, {len(failed)} fail.",
+        "",
+        "",
+    ]
+    md = "\n".join(head) + markdown_table(rows) + "\n"
+    if notes:
+        md += "\nNotes:\n\n" + "\n".join(f"- {n}" for n in notes) + "\n"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    md_path = out_dir / "results.md"
+    md_path.write_text(md, encoding="utf-8")
+    payload = {
+        "command": "python -m benchmarks" + (" --quick" if args.quick else ""),
+        "quick": bool(args.quick),
+        "machine": machine,
+        "wall_s": wall_s,
+        "failed": [f"{r.area}: {r.metric}" for r in failed],
+        "sections": {s.name + ("" if i == 0 else f" #{i}"): s.to_json()
+                     for s, i in _numbered(sections)},
+    }
+    js_path = out_dir / "results.json"
+    js_path.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n",
+                       encoding="utf-8")
+    return js_path, md_path, md
+
+
+def _numbered(sections: list[Section]) -> list[tuple[Section, int]]:
+    """Sections with a per-name counter (several ``C step`` sections)."""
+    seen: dict[str, int] = {}
+    out = []
+    for s in sections:
+        out.append((s, seen.get(s.name, 0)))
+        seen[s.name] = seen.get(s.name, 0) + 1
+    return out
+
+
+def _json_default(obj: Any) -> Any:
+    """numpy scalars and anything else JSON does not know."""
+    if hasattr(obj, "item"):
+        return obj.item()
+    return str(obj)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the benchmarks in turn; ``--quick`` is passed to each."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    return design_timing.main(args)
+    """Run every benchmark, write the results, print the table."""
+    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="CI mode: N = 1, short runs (seconds)")
+    ap.add_argument("--strict", action="store_true", help="exit 1 if any target fails")
+    ap.add_argument("--out", type=Path, default=RESULTS_DIR,
+                    help=f"output directory (default: {RESULTS_DIR})")
+    args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    t0 = time.perf_counter()
+    machine = machine_info()
+    _say(f"[benchmarks] machine: {machine_line(machine)}")
+    designs: dict[int, Any] = {}
+    Ns = (1,) if args.quick else (1, 2, 3)
+    sections = [_guarded("design", lambda: design_section(Ns, designs))]
+    sections.append(_guarded("grid", lambda: design_grid.run(args.out, quick=args.quick)))
+    with tempfile.TemporaryDirectory(prefix="bf_bench_") as tmp:
+        sections += c_sections(designs, args.quick, Path(tmp))
+    if 1 in designs:
+        sections.append(_guarded("simulation",
+                                 lambda: simulation.run(designs[1], quick=args.quick)))
+    else:
+        sec = Section("simulation")
+        sec.skip("closed-loop simulation", "no N=1 design (the design benchmark failed)")
+        sections.append(sec)
+    wall = time.perf_counter() - t0
+    js, md_path, md = write_results(sections, machine, args, wall, args.out)
+    print(md)
+    print(f"written: {js}, {md_path}")
+    failed = any(r.status == FAIL for s in sections for r in s.rows)
+    return 1 if (args.strict and failed) else 0
 
 
 if __name__ == "__main__":

@@ -16,20 +16,31 @@ import sys
 from pathlib import Path
 from typing import cast
 
-from designer.config import Exo, GainMode, default_config
-from designer.design import run_design
+from designer.config import Config, Exo, GainMode, default_config
+from designer.design import Design, run_design
 
 TARGET_S = {1: 2.0, 2: 30.0, 3: 300.0}
 STAGES = ("model", "gains", "collocation", "residuals", "stability")
 
 
-def measure(N: int) -> dict[str, object]:
-    """Run one design with ``N`` harmonics (paper gains for N = 1, LQR otherwise)."""
+def config_for(N: int) -> Config:
+    """The benchmark configuration: the paper's for N = 1; T_x = 100 m, amplitude 8 m, LQR
+    gains for N > 1."""
     cfg = default_config()
     if N != 1:
         cfg = dataclasses.replace(cfg, exo=Exo(N=N, T_x=100.0, amplitude=8.0),
                                   gains=dataclasses.replace(cfg.gains, mode=GainMode.LQR))
-    d = run_design(cfg)
+    return cfg
+
+
+def measure(N: int) -> dict[str, object]:
+    """Run one design with ``N`` harmonics (paper gains for N = 1, LQR otherwise)."""
+    return measure_design(N)[0]
+
+
+def measure_design(N: int) -> tuple[dict[str, object], Design]:
+    """:func:`measure`, also returning the design (for the benchmarks that use it)."""
+    d = run_design(config_for(N))
     total = d.timing["total"]
     return {
         "N": N,
@@ -39,7 +50,31 @@ def measure(N: int) -> dict[str, object]:
         "residual_test": d.residuals["test"],
         "target_s": TARGET_S[N],
         "pass": total <= TARGET_S[N],
-    }
+    }, d
+
+
+def table_lines(rows: list[dict[str, object]]) -> list[str]:
+    """The markdown table of :func:`measure` rows, one line per ``N``."""
+    head = "| N | method | points | " + " | ".join(STAGES) + " | total (s) | target | |"
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        t = cast(dict[str, float], r["timing_s"])
+        cells = " | ".join(f"{t[s]:.3f}" for s in STAGES)
+        ok = "pass" if r["pass"] else "FAIL"
+        lines.append(f"| {r['N']} | {r['method']} | {r['n_points']} | {cells} | "
+                     f"{t['total']:.2f} | < {r['target_s']:g} s | {ok} |")
+    return lines
+
+
+def write_json(rows: list[dict[str, object]]) -> Path:
+    """Write ``benchmarks/results/design_timing.json``; return its path."""
+    out = Path(__file__).resolve().parent / "results"
+    out.mkdir(exist_ok=True)
+    path = out / "design_timing.json"
+    path.write_text(json.dumps(
+        {"machine": platform.platform(), "python": sys.version.split()[0], "rows": rows},
+        indent=2) + "\n")
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,20 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="N = 1 only")
     args = ap.parse_args(argv)
     rows = [measure(N) for N in ((1,) if args.quick else (1, 2, 3))]
-    head = "| N | method | points | " + " | ".join(STAGES) + " | total (s) | target | |"
-    print(head)
-    print("|" + "---|" * (head.count("|") - 1))
-    for r in rows:
-        t = cast(dict[str, float], r["timing_s"])
-        cells = " | ".join(f"{t[s]:.3f}" for s in STAGES)
-        ok = "pass" if r["pass"] else "FAIL"
-        print(f"| {r['N']} | {r['method']} | {r['n_points']} | {cells} | {t['total']:.2f} | "
-              f"< {r['target_s']:g} s | {ok} |")
-    out = Path(__file__).resolve().parent / "results"
-    out.mkdir(exist_ok=True)
-    (out / "design_timing.json").write_text(json.dumps(
-        {"machine": platform.platform(), "python": sys.version.split()[0], "rows": rows},
-        indent=2) + "\n")
+    print("\n".join(table_lines(rows)))
+    write_json(rows)
     return 0
 
 

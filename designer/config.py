@@ -179,7 +179,7 @@ class Collocation:
     half_width: float | None = 10.0
     box_margin: float = 1.25
     n_points: int | None = None
-    n_radial: int = 14
+    n_radial: int = 8
     n_test: int = 1000
     seed: int = 1
     tol: float = 1e-12

@@ -750,14 +750,14 @@ def test_reference_table_equals_regulator_table(which: str, request: pytest.Fixt
 def test_table_interpolation_error(paper: Design) -> None:
     """Size and accuracy of the default table.
 
-    The paper's design has an ORBIT table of 14 radii x 22 phases (308
-    points, 924 values). Its eq. (10) residual at 1000 seeded off-grid
-    points (``residual_test``) is 2.2e-7; against a finer collocated solution
+    The paper's design has an ORBIT table of 8 radii x 22 phases (176
+    points, 528 values). Its eq. (10) residual at 1000 seeded off-grid
+    points (``residual_test``) is 2.4e-7; against a finer collocated solution
     (20 radii x 32 phases) its values differ by at most ~1e-6 (m/s, rad,
     rad/s) at 1000 random points of the box: the interpolation error.
     """
     d = paper.table.data
-    assert (len(d["r_nodes"]), len(d["s_nodes"])) == (14, 22)
+    assert (len(d["r_nodes"]), len(d["s_nodes"])) == (8, 22)
     assert paper.residuals["test"] <= 1e-5
     fine_cfg = dataclasses.replace(
         paper.cfg, collocation=dataclasses.replace(paper.cfg.collocation, n_points=32,
@@ -767,6 +767,6 @@ def test_table_interpolation_error(paper: Design) -> None:
     coarse_v, _ = paper.table.evaluate(pts)
     fine_v, _ = fine.evaluate(pts)
     err = float(np.max(np.abs(coarse_v - fine_v)))
-    print(f"table 14x22: residual_test {paper.residuals['test']:.3g}, "
+    print(f"table 8x22: residual_test {paper.residuals['test']:.3g}, "
           f"interpolation error vs 20x32: {err:.3g}")
     assert err <= 1e-5

@@ -1,0 +1,116 @@
+"""Closed-loop simulation speed: real-time factor and Monte Carlo throughput.
+
+Uses the public API of :mod:`designer.simulate` (``simulate``,
+``make_controller``, ``monte_carlo``, C back end) on the default design and
+the shipped Bering Sea transect, nominal scenario, ``t_f = 1000 s``:
+
+* one run: wall time (median of 3 after a warm-up run that builds the C
+  core) and real-time factor ``t_f / wall``; target under 2 s;
+* Monte Carlo: 100 runs with perturbed vehicles on 1 and 2 processes (wall
+  time, runs per second); target 100 runs under 50 s. ``--quick`` runs 4 runs
+  per setting and extrapolates to 100 (marked as such).
+
+If the module or a function is missing, or a run fails, the part is skipped
+with the reason instead of a number.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import statistics
+import time
+from typing import Any
+
+from benchmarks.common import Section, fmt_s, verdict
+
+SEABED = "bering"
+T_FINAL = 1000.0
+TARGET_RUN_S = 2.0
+TARGET_MC_S = 50.0
+MC_RUNS = 100
+MC_RUNS_QUICK = 4
+WORKERS = (1, 2)
+
+
+def _load() -> float:
+    """1-minute load average (other work on the machine), NaN if unknown."""
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return float("nan")
+
+
+def run(design: Any, quick: bool = False) -> Section:
+    """Both measurements for ``design`` (a :class:`designer.design.Design`)."""
+    sec = Section("simulation")
+    try:
+        sim = importlib.import_module("designer.simulate")
+    except Exception as exc:  # any import failure is reported, not raised
+        sec.skip("closed-loop simulation", f"designer.simulate not importable: {exc!r}")
+        return sec
+    missing = [n for n in ("simulate", "make_controller", "monte_carlo", "SimOptions")
+               if not hasattr(sim, n)]
+    if missing:
+        sec.skip("closed-loop simulation", f"designer.simulate lacks {', '.join(missing)}")
+        return sec
+    cfg = design.cfg
+    opts = sim.SimOptions(t_final=T_FINAL, log_dt=None)
+    sec.data = {"seabed": SEABED, "t_final_s": T_FINAL}
+    # one run
+    try:
+        setup = sim.make_controller("regulator", cfg, design)
+        t0 = time.perf_counter()
+        first = sim.simulate(cfg, SEABED, "regulator", opts, design=design, backend="c",
+                             setup=setup)
+        cold = time.perf_counter() - t0
+        walls = []
+        for _ in range(1 if quick else 3):
+            t0 = time.perf_counter()
+            res = sim.simulate(cfg, SEABED, "regulator", opts, design=design, backend="c",
+                               setup=setup)
+            walls.append(time.perf_counter() - t0)
+        wall = statistics.median(walls)
+        sec.data["single_run"] = {"first_s": cold, "walls_s": walls, "median_s": wall,
+                                  "backend": res.backend, "converged": res.metrics["converged"],
+                                  "e_ss_inf": res.metrics["e_ss_inf"],
+                                  "warnings": list(first.warnings)}
+        sec.add(f"1000 s closed loop ({SEABED}, C back end), wall time (median of "
+                f"{len(walls)}; first run {cold:.2f} s)", fmt_s(wall),
+                f"< {TARGET_RUN_S:g} s", verdict(wall < TARGET_RUN_S))
+        sec.add("1000 s closed loop: real-time factor (simulated s per wall s)",
+                f"{T_FINAL / wall:,.0f}x", f"> {T_FINAL / TARGET_RUN_S:,.0f}x",
+                verdict(wall < TARGET_RUN_S))
+        sec.add("1000 s closed loop: converged / e_ss_inf",
+                f"{res.metrics['converged']} / {res.metrics['e_ss_inf']:.3f} m")
+    except Exception as exc:  # the simulator is work in progress: report it
+        sec.skip("1000 s closed-loop run", f"simulate failed: {exc!r}", f"< {TARGET_RUN_S:g} s")
+    # Monte Carlo
+    runs = MC_RUNS_QUICK if quick else MC_RUNS
+    mc: dict[str, Any] = {}
+    sec.data["monte_carlo"] = mc
+    for w in WORKERS:
+        load = _load()
+        try:
+            t0 = time.perf_counter()
+            r = sim.monte_carlo(cfg, SEABED, runs=runs, seed=3, controller="regulator",
+                                options=opts, design=design, workers=w, progress=False)
+            wall = time.perf_counter() - t0
+        except Exception as exc:
+            sec.skip(f"Monte Carlo, {w} process(es)", f"monte_carlo failed: {exc!r}",
+                     f"100 runs < {TARGET_MC_S:g} s")
+            continue
+        per100 = wall * MC_RUNS / runs
+        conv = r.to_json().get("converged_fraction")
+        mc[str(w)] = {"runs": runs, "workers": r.workers, "wall_s": wall,
+                      "runs_per_s": runs / wall, "converged_fraction": conv,
+                      "projected_100_s": per100, "load_average_before": load}
+        what = (f"{runs} runs, extrapolated to 100" if runs != MC_RUNS else "100 runs")
+        sec.add(f"Monte Carlo x 1000 s, {w} process(es): wall time for 100 runs ({what}); "
+                f"{runs / wall:.2f} runs/s, converged {conv:.0%}; load average before "
+                f"{load:.1f} on {os.cpu_count()} cores", fmt_s(per100),
+                f"< {TARGET_MC_S:g} s", verdict(per100 < TARGET_MC_S))
+    if "1" in mc and "2" in mc:
+        sec.add("Monte Carlo speed-up 2 processes vs 1",
+                f"{mc['1']['wall_s'] / mc['2']['wall_s']:.2f}x")
+    return sec
