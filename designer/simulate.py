@@ -1275,6 +1275,13 @@ def _warnings(cfg: Config, sb: Seabed, spec: RunSpec) -> list[str]:
     if sb.analytic is None and reach > sb.length:
         out.append(f"the run covers about {reach:.0f} m but seabed {sb.name!r} is "
                    f"{sb.length:.0f} m long: its last depth is held beyond the end")
+    if sb.analytic == "sinusoid":
+        ratio = cfg.exo.T_x * 0.2 / (2.0 * math.pi)
+        if abs(ratio - round(ratio)) > 1e-6 or cfg.limits.theta_max_deg < 50.0:
+            out.append(f"the sinusoid (0.2 rad/m, slopes up to 45 deg) is not a harmonic of "
+                       f"T_x = {cfg.exo.T_x:g} m or needs more than the "
+                       f"{cfg.limits.theta_max_deg:g} deg pitch envelope; use "
+                       "examples/paper_sinusoid.toml (NOTES item 3)")
     return out
 
 
