@@ -600,7 +600,7 @@ def solve_paper(cfg: Config, model: Model) -> RegulatorTable:
     d = 2 * cfg.exo.N
     m = cfg.n_points
     pts = (2.0 * _halton(m, d) - 1.0) * hw
-    flow = pts @ _osc_S_from_model(model).T
+    flow = pts @ np.asarray(model.S[1:, 1:]).T
     # Diagonal of D: d/dxi l_i at xi^[i], along S xi^[i] (log-derivative of eq. 15).
     diff = pts[:, None, :] - pts[None, :, :]  # (i, k, j)
     np.einsum("iij->ij", diff)[:] = np.inf
@@ -624,10 +624,6 @@ def solve_paper(cfg: Config, model: Model) -> RegulatorTable:
     data = {"n_points": m, "points": pts, "values": np.stack([Wv, sol, Av], axis=0),
             "D_diag": Dii}
     return RegulatorTable(CollocationMethod.PAPER, cfg.exo.N, hw, model.omega, data, stats)
-
-
-def _osc_S_from_model(model: Model) -> np.ndarray:
-    return np.asarray(model.S[1:, 1:])
 
 
 def _halton(n: int, d: int) -> np.ndarray:

@@ -227,7 +227,6 @@ def analyse(cfg: Config, model: Model, gains: GainSet, hq: np.ndarray) -> Stabil
     lam_int = float(n12 * expm_norm_integral(A11))
     lam_bound = float(n12 / np.min(np.abs(np.linalg.eigvals(A11))))
     lam_crit = critical_bandwidth(cl)
-    n = cl["n1"] + cl["n2"]
     A_full = np.block([[A11, blk["A12"]], [blk["A21"], blk["A22"]]])
     eig_full = np.linalg.eigvals(A_full)
     d = cfg.disturbance
@@ -250,5 +249,4 @@ def analyse(cfg: Config, model: Model, gains: GainSet, hq: np.ndarray) -> Stabil
                           / lam_A) if hurwitz else float("inf"),
         "norm_A1xi": float(np.linalg.norm(blk["A1xi"], 2)),
     }
-    del n
     return Stability(blk, cl["H_u"], hq, lam_int, lam_bound, lam_crit, ss)

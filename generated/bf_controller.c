@@ -38,7 +38,6 @@
 #define BF_C_W BF_R(-0.088235294117647065)  /* Z_w / m_w (1/s) */
 #define BF_C_WW BF_R(-0.36470588235294121)  /* Z_ww / m_w (1/m) */
 #define BF_C_Q BF_R(0.94705882352941184)  /* m_u / m_w (-), NOTES erratum 1 */
-#define BF_THETA_MAX BF_R(0.78539816339744828)  /* pitch envelope (rad) = 45.0 deg */
 #define BF_K_ENV BF_R(2.0)  /* pitch-envelope gain (1/s) */
 #define BF_THETA_ENV BF_R(0.75049157835756175)  /* envelope on the pitch estimate (rad): theta_max - margin */
 #define BF_E_MAX BF_R(1.4795405401906221)  /* bound of the depth error fed to K (m) */
