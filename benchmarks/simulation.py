@@ -5,7 +5,8 @@ Uses the public API of :mod:`designer.simulate` (``simulate``,
 the shipped Bering Sea transect, nominal scenario, ``t_f = 1000 s``:
 
 * one run: wall time (median of 3 after a warm-up run that builds the C
-  core) and real-time factor ``t_f / wall``; target under 2 s;
+  core) and real-time factor ``t_f / wall``; target under 2 s; the same on
+  the 6-DOF plant (``6dof-paper``);
 * Monte Carlo: 100 runs with perturbed vehicles on 1 and 2 processes (wall
   time, runs per second); target 100 runs under 50 s. ``--quick`` runs 4 runs
   per setting and extrapolates to 100 (marked as such).
@@ -85,6 +86,29 @@ def run(design: Any, quick: bool = False) -> Section:
                 f"{res.metrics['converged']} / {res.metrics['e_ss_inf']:.3f} m")
     except Exception as exc:  # the simulator is work in progress: report it
         sec.skip("1000 s closed-loop run", f"simulate failed: {exc!r}", f"< {TARGET_RUN_S:g} s")
+    # the same run on the 6-DOF plant (paper's autopilot assumptions)
+    if hasattr(sim, "Plant"):
+        try:
+            from designer.sixdof import SixDofParams
+
+            o6 = sim.SimOptions(t_final=T_FINAL, log_dt=None, plant=sim.Plant.SIXDOF,
+                                sixdof=SixDofParams.paper_assumptions())
+            sim.simulate(cfg, SEABED, "regulator", o6, design=design, backend="c", setup=setup)
+            walls6 = []
+            for _ in range(1 if quick else 3):
+                t0 = time.perf_counter()
+                r6 = sim.simulate(cfg, SEABED, "regulator", o6, design=design, backend="c",
+                                  setup=setup)
+                walls6.append(time.perf_counter() - t0)
+            w6 = statistics.median(walls6)
+            sec.data["single_run_6dof"] = {"walls_s": walls6, "median_s": w6,
+                                           "e_ss_inf": r6.metrics["e_ss_inf"]}
+            sec.add(f"1000 s closed loop on the 6-DOF plant (6dof-paper, {SEABED}), wall "
+                    f"time (median of {len(walls6)}); e_ss_inf {r6.metrics['e_ss_inf']:.3f} m",
+                    fmt_s(w6), f"< {TARGET_RUN_S:g} s", verdict(w6 < TARGET_RUN_S))
+        except Exception as exc:
+            sec.skip("1000 s 6-DOF closed-loop run", f"simulate failed: {exc!r}",
+                     f"< {TARGET_RUN_S:g} s")
     # Monte Carlo
     runs = MC_RUNS_QUICK if quick else MC_RUNS
     mc: dict[str, Any] = {}

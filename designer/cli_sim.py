@@ -21,13 +21,17 @@ from designer.seabed import Seabed, resolve_seabed
 from designer.simulate import (
     BACKENDS,
     CONTROLLERS,
+    PLANTS,
     MonteCarloResult,
+    Plant,
     Scenario,
     SimOptions,
     SimResult,
+    check_dask_address,
     monte_carlo,
     simulate,
 )
+from designer.sixdof import SixDofParams
 
 SEABED_HELP = ("'sinusoid' (the paper's 48 + 5 sin(0.2 x + pi/4)), 'portsmouth', 'bering', "
                "'monterey' (shipped transects) or a CSV file with columns x_m,depth_m")
@@ -51,6 +55,12 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--disturbances", action="store_true",
                    help="add the [disturbance] noise and autopilot-disturbance bounds of the "
                    "config, a 2 cm/s vertical current, 5 %% altimeter dropouts and 1 %% outliers")
+    p.add_argument("--plant", default="vertical", choices=PLANTS,
+                   help="vertical (default: the vertical-plane model with first-order "
+                   "autopilots, eqs. 1, 2, 18) or 6dof (the 6-DOF vehicle of designer/sixdof.py "
+                   "with its surge, pitch-rate and heading inner loops, REMUS 100 numbers; C "
+                   "back end) or 6dof-paper (the same with the paper's autopilot assumptions: "
+                   "fin authority, pure pitch moment, fast thrust; see README)")
 
 
 def register(subparsers: Any) -> None:
@@ -76,6 +86,10 @@ def register(subparsers: Any) -> None:
                    help="worker processes (default: all cores)")
     m.add_argument("--spread", type=float, default=0.2,
                    help="relative perturbation bound (default 0.2 = +/-20 %%)")
+    m.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="run the campaign on the dask.distributed scheduler at ADDRESS "
+                   "(e.g. tcp://127.0.0.1:8786; --workers is then ignored; needs "
+                   "pip install 'dask[distributed]')")
     m.set_defaults(func=cmd_montecarlo)
 
 
@@ -92,8 +106,18 @@ def _inputs(args: argparse.Namespace) -> tuple[Config, Seabed, SimOptions]:
     scenario = Scenario.from_config(cfg) if getattr(args, "disturbances", False) else Scenario()
     opts = SimOptions(t_final=t_final, t_ss=getattr(args, "t_ss", None),
                       z0=getattr(args, "z0", None), scenario=scenario,
-                      seed=int(getattr(args, "seed", 0) or 0))
+                      seed=int(getattr(args, "seed", 0) or 0),
+                      plant=Plant.parse(_plant_name(args).removesuffix("-paper")),
+                      sixdof=SixDofParams.paper_assumptions()
+                      if _plant_name(args) == "6dof-paper" else None)
     return cfg, seabed, opts
+
+
+def _plant_name(args: argparse.Namespace) -> str:
+    name = str(getattr(args, "plant", "vertical"))
+    if name not in PLANTS:
+        raise ConfigError("--plant", f"unknown plant {name!r}; choose one of " + ", ".join(PLANTS))
+    return name
 
 
 def _design_if_needed(cfg: Config, controller: str) -> Any:
@@ -114,7 +138,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for w in res.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if getattr(args, "json", False):
-        print(json.dumps(res.to_json(), allow_nan=False))
+        out = res.to_json()
+        out["plant"] = _plant_name(args)
+        print(json.dumps(out, allow_nan=False))
     else:
         print(_summary(cfg, res))
     return 0
@@ -129,7 +155,8 @@ def _summary(cfg: Config, res: SimResult) -> str:
     m = res.metrics
     lines = [
         f"bottomfollow simulate '{cfg.name}': controller {res.controller}, seabed "
-        f"{res.seabed}, z(0) = {res.z0:.2f} m, backend {res.backend} ({res.wall_s:.2f} s)",
+        f"{res.seabed}, z(0) = {res.z0:.2f} m, plant {res.plant}, backend {res.backend} "
+        f"({res.wall_s:.2f} s)",
         f"  window [{m['t_ss']:g}, {m['t_f']:g}] s: ||e||_2 = {_fmt(m['e_ss_2'])} m s^0.5, "
         f"||e||_inf = {_fmt(m['e_ss_inf'])} m, rms = {_fmt(m['e_ss_rms'])} m",
         f"  altitude min {_fmt(m['altitude_min'])} m, |pitch| max "
@@ -151,6 +178,9 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     workers = getattr(args, "workers", None)
     if workers is not None and workers < 1:
         raise ConfigError("--workers", f"must be an integer >= 1, got {workers!r}")
+    dask = getattr(args, "dask", None)
+    if dask is not None:
+        dask = check_dask_address(dask)  # before the (slow) design
     controller = getattr(args, "controller", "regulator")
     design = _design_if_needed(cfg, controller)
     seed = int(getattr(args, "seed", 3))
@@ -158,11 +188,13 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     if not (math.isfinite(spread) and 0.0 <= spread < 1.0):
         raise ConfigError("--spread", f"must be in [0, 1), got {spread!r}")
     res = monte_carlo(cfg, seabed, runs, seed, controller, opts, design=design,
-                      workers=workers, spread=spread)
+                      workers=workers, spread=spread, dask=dask)
     if getattr(args, "json", False):
-        print(json.dumps(res.to_json(), allow_nan=False))
+        out = res.to_json()
+        out["plant"] = _plant_name(args)
+        print(json.dumps(out, allow_nan=False))
     else:
-        print(_mc_summary(cfg, res))
+        print(_mc_summary(cfg, res) + f"\n  plant: {_plant_name(args)}")
     return 0
 
 
@@ -170,7 +202,9 @@ def _mc_summary(cfg: Config, res: MonteCarloResult) -> str:
     j = res.to_json()
     lines = [f"bottomfollow montecarlo '{cfg.name}': {res.runs} runs, controller "
              f"{res.controller}, seabed {res.seabed}, +/-{100 * res.spread:g} %, seed "
-             f"{res.seed}, {res.workers} workers, {res.wall_s:.1f} s",
+             f"{res.seed}, {res.workers} workers"
+             + (f" on dask {res.dask_address}" if res.backend == "dask" else "")
+             + f", {res.wall_s:.1f} s",
              f"  converged: {100 * j['converged_fraction']:.1f} %",
              "  index          mean       var        min        max"]
     for key, label in (("e_ss_2", "||e_ss||_2  "), ("e_ss_inf", "||e_ss||_inf")):

@@ -193,6 +193,13 @@ class Gains:
     default; the signs follow the paper: ``A_p + B_p K`` and ``A + L C``
     Hurwitz). ``mode = "lqr"`` computes them with python-control from the
     diagonal weights below (``L`` by duality).
+
+    ``L2_poles`` (1/s, optional, either mode): place the seabed observer's
+    poles, the eigenvalues of ``S + L2 F`` (the exo-system block of eq. 12),
+    at these ``2N + 1`` distinct negative reals instead of using ``L2`` or
+    ``Q_L2``/``R_L2``. The paper's Table 2 ``L2`` has time constants of 30 to
+    110 s, too slow for seabeds that are not one harmonic of ``T_x``; about
+    1 1/s suits the real transects (README, "Real seabeds").
     """
 
     mode: GainMode = GainMode.GIVEN
@@ -205,6 +212,7 @@ class Gains:
     R_L1: float = 1.0
     Q_L2: float = 0.01
     R_L2: float = 1.0
+    L2_poles: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -416,7 +424,7 @@ def _convert(section: str, key: str, value: Any, default: Any) -> Any:
         except ValueError:
             choices = ", ".join(repr(e.value) for e in enum_type)
             raise ConfigError(name, f"unknown value {value!r}; choose one of {choices}") from None
-    if key in ("L1", "L2"):
+    if key in ("L1", "L2", "L2_poles"):
         return value  # shape checked once N is known
     if isinstance(default, tuple):
         return _vector(name, value, len(default) if key != "K" else 3)
@@ -492,6 +500,8 @@ def _gains(kw: dict[str, Any], exo: Exo) -> Gains:
         out["L1"] = _matrix("gains.L1", out["L1"], 3, 2)
     if "L2" in out:
         out["L2"] = _matrix("gains.L2", out["L2"], 2 * exo.N + 1, 2)
+    if "L2_poles" in out:
+        out["L2_poles"] = _vector("gains.L2_poles", out["L2_poles"], 2 * exo.N + 1)
     return Gains(**out)
 
 
@@ -555,7 +565,7 @@ def validate(cfg: Config) -> None:
     if not 0 < c.tol < 1e-6:
         raise ConfigError("collocation.tol", f"must be in (0, 1e-6), got {c.tol:g}")
     g = cfg.gains
-    if len(g.L2) != 2 * e.N + 1 and g.mode is GainMode.GIVEN:
+    if len(g.L2) != 2 * e.N + 1 and g.mode is GainMode.GIVEN and g.L2_poles is None:
         raise ConfigError(
             "gains.L2", f"has {len(g.L2)} rows but exo.N = {e.N} needs {2 * e.N + 1}; "
             "give L2 or use gains.mode = 'lqr'",
@@ -566,6 +576,15 @@ def validate(cfg: Config) -> None:
                               "second column (seabed innovation) must be zero, eq. (11a)")
         if any(row[0] != 0.0 for row in g.L2):
             raise ConfigError("gains.L2", "first column (depth innovation) must be zero, eq. (11b)")
+    if g.L2_poles is not None:
+        if len(g.L2_poles) != 2 * e.N + 1:
+            raise ConfigError("gains.L2_poles", f"needs 2N + 1 = {2 * e.N + 1} poles, "
+                              f"got {len(g.L2_poles)}")
+        if any(not p < 0.0 for p in g.L2_poles):
+            raise ConfigError("gains.L2_poles", "poles must be negative reals (1/s)")
+        if len(set(g.L2_poles)) != len(g.L2_poles):
+            raise ConfigError("gains.L2_poles", "poles must be distinct (single-output "
+                              "observer: each pole can be placed once)")
     for name in ("Q_K", "Q_L1"):
         if any(q < 0 for q in getattr(g, name)):
             raise ConfigError(f"gains.{name}", "weights must be >= 0")

@@ -177,6 +177,10 @@ class SimpleController:
         self.zs = 0.0
         self.q_prev = 0.0
 
+    def seabed_estimate(self) -> float:
+        """The held seabed depth the law uses (m), as the C core logs it."""
+        return self.zs
+
     def init(self, depth: float, altitude: float) -> None:
         """Start the observer at the first measurements (``w = theta = 0``)."""
         p = self.p
@@ -377,6 +381,10 @@ class PIDController:
     def set_pitch(self, theta: float) -> None:
         """The attitude sensor's pitch (rad) for the coming step."""
         self.theta = theta
+
+    def seabed_estimate(self) -> float:
+        """The held seabed depth the law uses (m), as the C core logs it."""
+        return self.zs
 
     def init(self, depth: float, altitude: float) -> None:
         """Start the filters at the first measurements."""

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+from scipy.signal import place_poles
 
 from designer.config import Config, ConfigError, GainMode
 from designer.model import Model
@@ -32,7 +33,8 @@ class GainSet:
     A_K, A_L : ndarray
         ``A_p + B_p K`` and eq. (12).
     source : str
-        ``"given"`` or ``"lqr"``.
+        ``"given"`` or ``"lqr"``, with ``" (L2 by pole placement)"`` appended
+        when ``gains.L2_poles`` is set.
     """
 
     K: np.ndarray
@@ -86,6 +88,53 @@ def lqr_gains(cfg: Config, model: Model) -> tuple[np.ndarray, np.ndarray, np.nda
     return K, L1, L2
 
 
+#: Largest relative error of the placed seabed observer poles accepted.
+PLACEMENT_RTOL = 1e-2
+
+
+def placed_L2(model: Model, poles: tuple[float, ...]) -> np.ndarray:
+    """Seabed observer gain with ``eig(S + L2 F) = poles`` (Ackermann by duality).
+
+    Parameters
+    ----------
+    model : Model
+        Gives the exo-system ``S`` and its output ``F`` (``z_s = F xi``).
+    poles : tuple of float
+        ``2N + 1`` distinct negative reals (1/s).
+
+    Returns
+    -------
+    ndarray, shape (2N+1, 2)
+        ``L2`` with the block structure of eq. (11b): the first column (depth
+        innovation) zero, the second the placed gain.
+
+    Raises
+    ------
+    ConfigError
+        ``gains.L2_poles`` if the placement fails (``(S, F)`` not observable) or
+        the poles achieved are off by more than :data:`PLACEMENT_RTOL` relative
+        (the gain grows like ``(pole / Omega_1)^(2N)``, so fast poles for
+        ``N >= 2`` are ill-conditioned).
+    """
+    n = model.n_xi
+    try:
+        res = place_poles(model.S.T, model.F.reshape(n, 1), np.asarray(poles, dtype=float))
+    except ValueError as exc:
+        raise ConfigError("gains.L2_poles", f"cannot place the seabed observer poles: {exc}"
+                          ) from None
+    L2 = np.zeros((n, 2))
+    L2[:, 1] = -np.asarray(res.gain_matrix).ravel()
+    # the gain grows like (pole / Omega_1)^(2N): check what was achieved
+    got = np.sort(np.linalg.eigvals(model.S + np.outer(L2[:, 1], model.F)).real)
+    want = np.sort(np.asarray(poles, dtype=float))
+    err = float(np.max(np.abs(got - want) / np.abs(want)))
+    if err > PLACEMENT_RTOL:
+        raise ConfigError("gains.L2_poles", f"placement is ill-conditioned: the poles "
+                          f"achieved are off by {err:.1e} relative (max "
+                          f"{PLACEMENT_RTOL:g}); use slower poles or fewer harmonics")
+    return L2
+
+
 def design_gains(cfg: Config, model: Model) -> GainSet:
     """Gains from the configuration, checked for Hurwitz ``A_K`` and ``A_L``.
 
@@ -94,6 +143,9 @@ def design_gains(cfg: Config, model: Model) -> GainSet:
     ConfigError
         If given gains leave ``A_K`` or ``A_L`` not Hurwitz (field
         ``gains.K`` or ``gains.L1``/``gains.L2``).
+
+    ``gains.L2_poles``, when given, replaces ``L2`` in either mode
+    (:func:`placed_L2`).
     """
     if cfg.gains.mode is GainMode.LQR:
         K, L1, L2 = lqr_gains(cfg, model)
@@ -101,6 +153,8 @@ def design_gains(cfg: Config, model: Model) -> GainSet:
         K = np.array(cfg.gains.K, dtype=float)
         L1 = np.array(cfg.gains.L1, dtype=float)
         L2 = np.array(cfg.gains.L2, dtype=float)
+    if cfg.gains.L2_poles is not None:
+        L2 = placed_L2(model, cfg.gains.L2_poles)
     A_K = model.A_p + model.B_p @ K.reshape(1, 3)
     A_L = observer_matrices(model, L1, L2)
     for name, M in (("gains.K", A_K), ("gains.L1/L2", A_L)):
@@ -108,4 +162,7 @@ def design_gains(cfg: Config, model: Model) -> GainSet:
         if worst >= 0.0:
             what = "A_p + B_p K" if name == "gains.K" else "A_L of eq. (12)"
             raise ConfigError(name, f"{what} is not Hurwitz (largest real part {worst:.4g})")
-    return GainSet(K, L1, L2, A_K, A_L, cfg.gains.mode.value)
+    source = cfg.gains.mode.value
+    if cfg.gains.L2_poles is not None:
+        source += " (L2 by pole placement)"
+    return GainSet(K, L1, L2, A_K, A_L, source)

@@ -9,11 +9,13 @@ Choices (see ``../shared/paper/NOTES.md``):
 
 * The sinusoid uses ``examples/paper_sinusoid.toml`` (``N = 1``,
   ``T_x = 2 pi / 0.2``, NOTES item 3); the real transects use
-  ``examples/paper_real.toml`` (``T_x = 100``).
+  ``examples/paper_real.toml`` (``T_x = 100``, Table 2 gains) and
+  ``examples/real_seabed.toml`` (the same with the seabed observer poles
+  placed, ``gains.L2_poles``).
 * ``e_ss_2 = sqrt(int e^2 dt)`` over ``[t_ss, t_f]`` (NOTES item 12); the RMS
   is reported beside it.
-* The observer's seabed estimate is not logged by the C core, so Fig. 3
-  shows the seabed measured in closed loop, ``z + altitude``, instead.
+* Fig. 3's closed-loop curve is the seabed observer's output ``F eta2``
+  (``bf_seabed_estimate``, log column ``z_s_est``).
 """
 
 from __future__ import annotations
@@ -31,7 +33,17 @@ import numpy as np
 
 from designer.config import Config, GainMode, load_config
 from designer.design import Design, run_design
-from designer.seabed import Seabed, bering_transect, fourier_fit, portsmouth_transect, sinusoid
+from designer.seabed import (
+    Seabed,
+    bathymetry_dir,
+    bering_transect,
+    fourier_fit,
+    load_grid,
+    monterey_flank_transect,
+    portsmouth_transect,
+    random_transects,
+    sinusoid,
+)
 from designer.simulate import SimOptions, SimResult, monte_carlo, simulate
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -139,6 +151,18 @@ def table2(cfg: Config, d: Design, d_lqr: Design) -> tuple[dict[str, Any], str]:
     return data, "\n".join(md)
 
 
+#: Rows of Tables 3 and 4: label -> (controller, design key). ``paper`` is
+#: examples/paper_real.toml (Table 2 gains), ``placed`` examples/real_seabed.toml
+#: (the same with the seabed observer poles placed at -1, -1.1, -1.2 1/s).
+#: ``simple`` and ``pid`` use K and L1 only, which both designs share.
+ROWS = {
+    "regulator (L2 placed)": ("regulator", "placed"),
+    "regulator (Table 2)": ("regulator", "paper"),
+    "simple": ("simple", "paper"),
+    "pid": ("pid", "paper"),
+}
+
+
 def table3(runs: dict[str, dict[str, SimResult]]) -> tuple[dict[str, Any], str]:
     data: dict[str, Any] = {}
     md = ["## Table 3: steady-state error norms (nominal vehicle, no noise)", ""]
@@ -146,73 +170,101 @@ def table3(runs: dict[str, dict[str, SimResult]]) -> tuple[dict[str, Any], str]:
     md.append(f"Window [t_ss, t_f] = [{some['t_ss']:g}, {some['t_f']:g}] s; "
               "e_2 = sqrt(int e^2 dt) over it (m s^0.5), RMS = e_2 / sqrt(t_f - t_ss) (m), "
               "e_inf = max |e| (m). NOTES item 12: the paper's window/normalisation is "
-              "unclear (its e_2 < e_inf on the sinusoid), so compare e_inf first.")
+              "unclear (its e_2 < e_inf on the sinusoid), so compare e_inf first. "
+              "Real seabeds: `regulator (Table 2)` is `examples/paper_real.toml`, "
+              "`regulator (L2 placed)` is `examples/real_seabed.toml` (seabed observer "
+              "poles at -1, -1.1, -1.2 1/s instead of Table 2's 30-110 s time constants).")
     md += ["", "| seabed | controller | ours e_2 | ours RMS | ours e_inf | paper e_2 | "
            "paper e_inf | converged |", "|---|---|---|---|---|---|---|---|"]
     for sbname, per in runs.items():
         key = "sinusoid" if sbname == "sinusoid" else "real"
         data[sbname] = {}
-        for ctrl, r in per.items():
+        for label, r in per.items():
             m = r.metrics
-            p = PAPER_T3[key].get(ctrl)
-            data[sbname][ctrl] = {k: m[k] for k in ("e_ss_2", "e_ss_inf", "e_ss_rms", "t_ss",
-                                                    "t_f", "converged", "altitude_min",
-                                                    "theta_max_deg")}
-            data[sbname][ctrl]["paper"] = list(p) if p else None
-            md.append(f"| {sbname} | {ctrl} | {_f(m['e_ss_2'])} | {_f(m['e_ss_rms'])} | "
+            p = PAPER_T3[key].get(label.split(" ")[0]) if "placed" not in label else None
+            data[sbname][label] = {k: m[k] for k in ("e_ss_2", "e_ss_inf", "e_ss_rms", "t_ss",
+                                                     "t_f", "converged", "altitude_min",
+                                                     "theta_max_deg")}
+            data[sbname][label]["paper"] = list(p) if p else None
+            md.append(f"| {sbname} | {label} | {_f(m['e_ss_2'])} | {_f(m['e_ss_rms'])} | "
                       f"{_f(m['e_ss_inf'])} | {_f(p[0], 2) if p else '-'} | "
                       f"{_f(p[1], 2) if p else '-'} | {m['converged']} |")
     sreg = data["sinusoid"]["regulator"]["e_ss_inf"]
     ssim = data["sinusoid"]["simple"]["e_ss_inf"]
     real = [k for k in data if k != "sinusoid"]
-    beats = [k for k in real
-             if data[k]["regulator"]["e_ss_inf"] < data[k]["simple"]["e_ss_inf"]]
+
+    def best(k: str) -> str:
+        return min(data[k], key=lambda lab: data[k][lab]["e_ss_inf"])
+
+    wins = [k for k in real if best(k) == "regulator (L2 placed)"]
+    losses = [f"{k} (best: {best(k)})" for k in real if k not in wins]
     md += ["", f"Sinusoid: agreement in kind. Our regulator's e_inf = {sreg:.3f} m "
            f"({'within' if sreg <= 0.08 else 'above'} the paper's 0.08 m) against "
            f"{ssim:.2f} m for the simple controller (paper 1.88 m): the regulator wins by a "
            f"factor {ssim / max(sreg, 1e-12):.0f}. Our e_2 differs from the paper's because "
            "the normalisation is unknown.",
-           "", "Real transects: disagreement. "
-           + ("On none of our real transects does the regulator beat the simple controller"
-              if not beats else
-              f"The regulator beats the simple controller only on {', '.join(beats)}")
-           + " (the paper has 0.75 m vs 1.11 m). Our transects are not the paper's "
-           "(unpublished) seabed: Bering is nearly flat (51.2-52.9 m), so every "
-           "controller's error is small, and the Portsmouth sand waves have wavelengths "
-           "far shorter than T_x = 100 m, so the N = 1 exo-system cannot represent them "
-           "and the feed-forward adds little; pid is a conventional altitude-hold baseline "
-           "(not in the paper)."]
+           "", "Real transects: with Table 2's seabed observer the regulator loses to the "
+           "simple controller everywhere (its seabed estimate lags by tens of seconds). "
+           "With the seabed observer poles placed at about -1 1/s it has the smallest "
+           "e_inf on " + (", ".join(wins) if wins else "none of them")
+           + (f"; not on {', '.join(losses)}" if losses else "")
+           + ". The paper's real seabed (Azores, unpublished) has 0.75 m vs 1.11 m. "
+           "Portsmouth's sand waves (wavelength 10-20 m) are far shorter than T_x = 100 m: "
+           "the N = 1 exo-system cannot represent them, its estimate leaves the table "
+           "(TABLE_CLAMPED, the simple law takes over) and the feed-forward is wrong. "
+           "pid is a conventional altitude-hold baseline (not in the paper)."]
     return data, "\n".join(md)
+
+
+def survey_table(rows: list[dict[str, Any]], length_m: float, seed: int
+                 ) -> tuple[dict[str, Any], str]:
+    labels = list(ROWS)
+    wins = {lab: 0 for lab in labels}
+    for r in rows:
+        wins[min(labels, key=lambda lab: r[lab])] += 1
+    reg = "regulator (L2 placed)"
+    beats = {lab: sum(r[reg] < r[lab] for r in rows) for lab in labels if lab != reg}
+    med = {lab: float(np.median([r[lab] for r in rows])) for lab in labels}
+    md = [f"## Table 3b: {len(rows)} random transects of the Monterey grid", "",
+          f"Straight {length_m:g} m cuts of `monterey_canyon_grid.npz` (seed {seed}, "
+          "steepest 10 m slope <= 25 deg), each run 1000 s from 5 m above the target, "
+          "nominal; e_inf over [600, 1000] s (m).", "",
+          "| controller | median e_inf | smallest e_inf on |", "|---|---|---|"]
+    md += [f"| {lab} | {med[lab]:.3f} | {wins[lab]} of {len(rows)} |" for lab in labels]
+    md += ["", "`regulator (L2 placed)` beats " + ", ".join(
+        f"{lab} on {n} of {len(rows)}" for lab, n in beats.items()) + "."]
+    return {"length_m": length_m, "seed": seed, "rows": rows, "median": med, "wins": wins,
+            "beats": beats}, "\n".join(md)
 
 
 def table4(mcs: dict[str, dict[str, dict[str, Any]]], runs: int, seed: int
            ) -> tuple[dict[str, Any], str]:
     md = ["## Table 4: Monte Carlo, Table 1 parameters +/-20 % (uniform)", "",
-          f"{runs} runs per row, seed {seed}, nominal design, paper_real config, window "
+          f"{runs} runs per row, seed {seed}, nominal design (rows as in Table 3), window "
           "[600, 1000] s. Variance: sample variance (ddof = 1).", "",
           "| seabed | controller | norm | ours mean | var | min | max | paper mean | var | "
           "min | max | converged |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for sbname, per in mcs.items():
-        for ctrl, j in per.items():
+        for label, j in per.items():
             for norm in ("e_ss_2", "e_ss_inf"):
                 s = j[norm]
-                p = PAPER_T4[ctrl][norm]
-                md.append(f"| {sbname} | {ctrl} | {norm} | {_f(s['mean'])} | "
-                          f"{_f(s['var'], 4)} | {_f(s['min'])} | {_f(s['max'])} | "
-                          f"{p[0]:.2f} | {p[1]:.2f} | {p[2]:.2f} | {p[3]:.2f} | "
+                p = PAPER_T4.get(label.split(" ")[0], {}).get(norm) \
+                    if "placed" not in label else None
+                ps = (f"{p[0]:.2f} | {p[1]:.2f} | {p[2]:.2f} | {p[3]:.2f}" if p
+                      else "- | - | - | -")
+                md.append(f"| {sbname} | {label} | {norm} | {_f(s['mean'])} | "
+                          f"{_f(s['var'], 4)} | {_f(s['min'])} | {_f(s['max'])} | {ps} | "
                           f"{j['converged_fraction']:.2f} |")
     lines = []
     for sbname, per in mcs.items():
-        r, s = per["regulator"]["e_ss_inf"], per["simple"]["e_ss_inf"]
-        rel_r = r["max"] / max(r["min"], 1e-12)
-        lines.append(f"{sbname}: regulator e_inf mean {r['mean']:.3f} m (spread max/min "
-                     f"{rel_r:.2f}) vs simple {s['mean']:.3f} m")
-    md += ["", "Agreement in robustness, disagreement in ranking: every perturbed run "
-           "converges, as in the paper, and our spread is even smaller than the paper's "
-           "(variances ~1e-4 against 0.02-0.08), but the "
-           "regulator does not beat the simple controller on our transects ("
-           + "; ".join(lines) + "), whereas the paper's regulator is ~20 % better. "
-           "Absolute values are not comparable (different seabed, unclear normalisation)."]
+        r, s = per["regulator (L2 placed)"]["e_ss_inf"], per["simple"]["e_ss_inf"]
+        lines.append(f"{sbname}: regulator (L2 placed) e_inf mean {r['mean']:.3f} m, max "
+                     f"{r['max']:.3f} m vs simple mean {s['mean']:.3f} m, max {s['max']:.3f} m")
+    conv = min(j["converged_fraction"] for per in mcs.values() for j in per.values())
+    md += ["", f"Robustness: the smallest converged fraction over the rows is {conv:.2f} "
+           "(the paper: all converge). " + "; ".join(lines) + ". The paper's regulator is "
+           "about 20 % better than its simple controller; absolute values are not "
+           "comparable (different seabed, unclear normalisation)."]
     return {"runs": runs, "seed": seed, "results": mcs, "paper": PAPER_T4}, "\n".join(md)
 
 
@@ -261,35 +313,50 @@ def fig2(cfg: Config, d: Design, sb: Seabed) -> tuple[bytes, list[dict[str, Any]
     return _png(fig), info, cap
 
 
-def fig3(cfg: Config, sb: Seabed, r: SimResult) -> tuple[bytes, dict[int, dict[str, Any]], str]:
+def fig3(cfg: Config, sb: Seabed, runs: dict[str, SimResult]
+         ) -> tuple[bytes, dict[str, Any], str]:
     plt = _plt()
     x0, x1 = 0.0, min(400.0, sb.length)
     fits = {n: fourier_fit(sb, n, cfg.exo.T_x, x0, x1) for n in (1, 2)}
     xs = np.linspace(x0, x1, 2001)
-    lg = r.log
-    meas = lg["z"] + lg["altitude_meas"]
-    sel = np.isfinite(meas) & (lg["x"] >= x0) & (lg["x"] <= x1)
     fig, ax = plt.subplots(figsize=(9, 4.5))
     ax.plot(xs, sb.depth_at(xs), "k", lw=2, label=f"seabed ({sb.name})")
     for n, ls in ((1, "--"), (2, "-.")):
         f = fits[n]
-        ax.plot(xs, f.evaluate(xs), ls, lw=1.5, label=f"least-squares Fourier N = {n} "
+        ax.plot(xs, f.evaluate(xs), ls, lw=1.5, label=f"open loop: least-squares N = {n} "
                 f"(T_x = {cfg.exo.T_x:g} m, rms {f.rms_residual_m:.2f} m)")
-    ax.plot(lg["x"][sel], meas[sel], ".", ms=2, color="tab:red",
-            label="closed loop: measured seabed z + altitude (regulator)")
+    closed: dict[str, Any] = {}
+    for (label, r), color in zip(runs.items(), ("tab:red", "tab:orange"), strict=False):
+        lg = r.log
+        sel = (lg["x"] >= x0) & (lg["x"] <= x1) & np.isfinite(lg["z_s_est"])
+        err = lg["z_s_est"][sel] - lg["z_s"][sel]
+        late = lg["t"][sel] >= 100.0
+        rms = float(np.sqrt(np.mean(err[late] ** 2))) if np.any(late) else float("nan")
+        closed[label] = {"rms_after_100s": rms,
+                         "max_after_100s": float(np.max(np.abs(err[late]))) if np.any(late)
+                         else float("nan")}
+        ax.plot(lg["x"][sel], lg["z_s_est"][sel], color=color, lw=1.2,
+                label=f"closed loop: observer output F eta2, {label} "
+                f"(rms {rms:.2f} m after 100 s)")
     ax.invert_yaxis()
     ax.set_xlabel("x (m)")
     ax.set_ylabel("seabed depth (m, down)")
-    ax.set_title("Fig. 3: real seabed, open-loop Fourier fits and closed-loop seabed")
-    ax.legend(fontsize=8)
+    ax.set_title("Fig. 3: real seabed, open-loop Fourier fits and the closed-loop exo-system")
+    ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    info = {n: {"A0": f.A0, "amplitudes": f.amplitudes.tolist(), "rms": f.rms_residual_m,
-                "max": f.max_residual_m} for n, f in fits.items()}
-    cap = ("The observer's seabed estimate is not logged by the C simulation core, so the "
-           "red dots are the seabed as the regulator measured it (z + altimeter, every "
-           "0.1 s), not the observer output. Least-squares residuals (rms/max): "
-           + "; ".join(f"N = {n}: {v['rms']:.3f}/{v['max']:.3f} m" for n, v in info.items())
-           + ".")
+    info = {"open_loop": {str(n): {"A0": f.A0, "amplitudes": f.amplitudes.tolist(),
+                                   "rms": f.rms_residual_m, "max": f.max_residual_m}
+                          for n, f in fits.items()},
+            "closed_loop": closed}
+    cap = ("Open loop: least-squares Fourier series over the window (rms/max residual "
+           + "; ".join(f"N = {n}: {f.rms_residual_m:.3f}/{f.max_residual_m:.3f} m"
+                       for n, f in fits.items())
+           + "). Closed loop: the seabed observer (11b) with N = 1, started from the "
+           "first measurement (`bf_init`: eta2(0) = [depth + altitude, 0, 0]), its output "
+           "F eta2 (`bf_seabed_estimate`) logged every 0.1 s; rms/max error to the true "
+           "seabed after t = 100 s: "
+           + "; ".join(f"{k}: {v['rms_after_100s']:.3f}/{v['max_after_100s']:.3f} m"
+                       for k, v in closed.items()) + ".")
     return _png(fig), info, cap
 
 
@@ -349,45 +416,80 @@ def fig5(r: SimResult) -> tuple[bytes, str]:
 # ------------------------------------------------------------------ driver
 
 
+def _survey(cfgs: dict[str, Config], ds: dict[str, Design], count: int, length_m: float,
+            seed: int) -> list[dict[str, Any]]:
+    grid = load_grid(bathymetry_dir() / "monterey_canyon_grid.npz")
+    rows = []
+    for sb in random_transects(grid, count, length_m, seed):
+        z0 = float(sb.depth_at(0.0)) - cfgs["paper"].mission.h_d - 5.0
+        row: dict[str, Any] = {"name": sb.name, "source": sb.source,
+                               "relief_m": float(np.ptp(sb.depth))}
+        for label, (ctrl, key) in ROWS.items():
+            row[label] = _sim(cfgs[key], sb, ctrl, ds[key], z0=z0).metrics["e_ss_inf"]
+        rows.append(row)
+    return rows
+
+
 def paper_files(runs: int = 100, seed: int = 3,
-                progress: Callable[[str], None] | None = None) -> dict[str, str | bytes]:
-    """Every output file of ``bottomfollow paper`` (nothing is written)."""
+                progress: Callable[[str], None] | None = None,
+                survey_count: int = 16) -> dict[str, str | bytes]:
+    """Every output file of ``bottomfollow paper`` (nothing is written).
+
+    ``runs`` Monte Carlo runs per row of Table 4 (seed ``seed``);
+    ``survey_count`` random Monterey transects in Table 3b.
+    """
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:
         if progress:
             progress(f"[{time.perf_counter() - t0:6.1f} s] {msg}")
 
-    cfg_s, cfg_r = _config("paper_sinusoid"), _config("paper_real")
+    cfg_s = _config("paper_sinusoid")
+    cfgs = {"paper": _config("paper_real"), "placed": _config("real_seabed")}
+    cfg_r = cfgs["paper"]
     cfg_l = dataclasses.replace(cfg_r, gains=dataclasses.replace(cfg_r.gains,
                                                                  mode=GainMode.LQR))
     say("designs")
-    d_s, d_r, d_l = run_design(cfg_s), run_design(cfg_r), run_design(cfg_l)
-    sb_sin, sb_pm, sb_br = sinusoid(), portsmouth_transect(), bering_transect()
+    d_s, d_l = run_design(cfg_s), run_design(cfg_l)
+    ds = {k: run_design(c) for k, c in cfgs.items()}
+    sb_sin = sinusoid()
+    real = {"bering": bering_transect(), "portsmouth": portsmouth_transect(),
+            "monterey_flank": monterey_flank_transect()}
     files: dict[str, str | bytes] = {}
-    t2, md2 = table2(cfg_r, d_r, d_l)
+    t2, md2 = table2(cfg_r, ds["paper"], d_l)
 
     say("Table 3")
-    sims: dict[str, dict[str, SimResult]] = {}
-    for name, cfg, d, sb in (("sinusoid", cfg_s, d_s, sb_sin), ("portsmouth", cfg_r, d_r, sb_pm),
-                             ("bering", cfg_r, d_r, sb_br)):
-        sims[name] = {c: _sim(cfg, sb, c, d) for c in CONTROLLERS}
+    sims: dict[str, dict[str, SimResult]] = {
+        "sinusoid": {c: _sim(cfg_s, sb_sin, c, d_s) for c in CONTROLLERS}}
+    for name, sb in real.items():
+        sims[name] = {label: _sim(cfgs[key], sb, ctrl, ds[key])
+                      for label, (ctrl, key) in ROWS.items()}
     t3, md3 = table3(sims)
+    say(f"Table 3b ({survey_count} Monterey transects)")
+    survey_len, survey_seed = 600.0, 5
+    t3b, md3b = survey_table(_survey(cfgs, ds, survey_count, survey_len, survey_seed),
+                             survey_len, survey_seed)
 
-    say(f"Table 4 ({runs} runs x 4)")
+    say(f"Table 4 ({runs} runs x 6)")
     mcs: dict[str, dict[str, dict[str, Any]]] = {}
-    for name, sb in (("portsmouth", sb_pm), ("bering", sb_br)):
+    for name in ("bering", "monterey_flank"):
         mcs[name] = {}
-        for c in ("regulator", "simple"):
-            mcs[name][c] = monte_carlo(cfg_r, sb, runs, seed, c, SimOptions(t_final=T_FINAL),
-                                       design=d_r, progress=False).to_json()
+        for label in ("regulator (L2 placed)", "regulator (Table 2)", "simple"):
+            ctrl, key = ROWS[label]
+            mcs[name][label] = monte_carlo(cfgs[key], real[name], runs, seed, ctrl,
+                                           SimOptions(t_final=T_FINAL), design=ds[key],
+                                           progress=False).to_json()
     t4, md4 = table4(mcs, runs, seed)
 
     say("figures")
+    flank = real["monterey_flank"]
     png2, info2, cap2 = fig2(cfg_s, d_s, sb_sin)
-    png3, info3, cap3 = fig3(cfg_r, sb_pm, sims["portsmouth"]["regulator"])
-    png4, cap4 = fig4(cfg_r, sb_br, sims["bering"]["regulator"])
-    png5, cap5 = fig5(sims["bering"]["regulator"])
+    png3, info3, cap3 = fig3(cfgs["placed"], flank,
+                             {"L2 placed": sims["monterey_flank"]["regulator (L2 placed)"],
+                              "Table 2 L2": sims["monterey_flank"]["regulator (Table 2)"]})
+    fig_run = sims["monterey_flank"]["regulator (L2 placed)"]
+    png4, cap4 = fig4(cfgs["placed"], flank, fig_run)
+    png5, cap5 = fig5(fig_run)
     files.update({"fig2_sinusoid_trajectories.png": png2, "fig3_fourier_seabed.png": png3,
                   "fig4_real_trajectory.png": png4, "fig5_time_evolution.png": png5})
 
@@ -396,42 +498,48 @@ def paper_files(runs: int = 100, seed: int = 3,
         "# Reproduction of the paper's results (`bottomfollow paper`)", "",
         "Paper: *Automatic Bottom-Following for Underwater Robotic Vehicles* "
         "(`shared/paper/bottom_following_paper.md`), read with `NOTES.md`. Configs: "
-        "`examples/paper_sinusoid.toml` (N = 1, T_x = 2 pi/0.2 m, NOTES item 3) and "
-        "`examples/paper_real.toml` (N = 1, T_x = 100 m). Real seabeds: the shipped "
-        "Portsmouth Harbour and Bering Strait transects (the paper's own seabed is not "
-        "available). C simulation core, plant 1 ms / control 10 ms / altimeter 100 ms, "
+        "`examples/paper_sinusoid.toml` (N = 1, T_x = 2 pi/0.2 m, NOTES item 3), "
+        "`examples/paper_real.toml` (N = 1, T_x = 100 m, Table 2 gains) and "
+        "`examples/real_seabed.toml` (the same with the seabed observer poles placed at "
+        "-1, -1.1, -1.2 1/s). Real seabeds: the shipped Bering Strait and Portsmouth "
+        "Harbour transects, the Monterey canyon-flank transect (`monterey_flank`) and 16 "
+        "random Monterey cuts (the paper's own seabed is not available). C simulation "
+        "core, plant 1 ms / control 10 ms / altimeter 100 ms, "
         f"t_f = {T_FINAL:g} s. Total wall time {wall:.1f} s.", "",
         "Summary: the design (Table 2) agrees with the paper; on the sinusoid the "
-        "regulator reproduces the paper's advantage over the simple controller; on our "
-        "real transects it does **not** beat the simple controller (Tables 3 and 4).", "",
-        md2, "", md3, "", md4, "",
+        "regulator reproduces the paper's advantage over the simple controller. On real "
+        "seabeds the Table 2 gains do not: their seabed observer is too slow. With its "
+        "poles placed at about -1 1/s the regulator beats the simple controller and the "
+        "PID altitude hold on Bering, on the Monterey flank and on most Monterey cuts "
+        "(Tables 3, 3b, 4), but not on the Portsmouth sand waves.", "",
+        md2, "", md3, "", md3b, "", md4, "",
         "## Fig. 2: trajectories on the sinusoid", "",
         "![Fig. 2](fig2_sinusoid_trajectories.png)", "", cap2 +
         " Agreement: as in the paper's Fig. 2, every trajectory converges to the target "
         "line z_s - h_d and then follows the 45-degree-slope sinusoid closely.", "",
         "## Fig. 3: real seabed and its Fourier approximations", "",
         "![Fig. 3](fig3_fourier_seabed.png)", "",
-        f"Portsmouth transect, x in [0, 400] m, T_x = {cfg_r.exo.T_x:g} m. " + cap3 +
-        " Partial agreement with the paper's Fig. 3: as there, the N = 1 and N = 2 "
-        "open-loop fits are poor approximations. Here they are almost flat: with period "
-        "100 m they capture neither the ~400 m trend nor the sand waves (wavelength "
-        "~10-20 m, 1 m relief), so the open-loop fit is worse relative to the relief than "
-        "on the paper's seabed.", "",
+        f"Monterey flank transect, x in [0, 400] m, T_x = {cfg_r.exo.T_x:g} m. " + cap3 +
+        " Agreement with the paper's Fig. 3: the open-loop N = 1 and N = 2 fits are "
+        "poor, while the closed-loop exo-system with one harmonic follows the seabed "
+        "closely. Both observers' outputs do (Table 2's xi_0 gain alone makes the output "
+        "follow); what Table 2's slow L2 gets wrong is the harmonic part (xi_1, xi_2), "
+        "i.e. the slope and curvature that drive pi and alpha_q, which is why its "
+        "regulator loses in Table 3.", "",
         "## Fig. 4: trajectory on the real transect", "",
         "![Fig. 4](fig4_real_trajectory.png)", "", cap4 +
-        " Agreement: like the paper's Fig. 4 the vehicle descends from 30 m and settles "
-        "at 5 m altitude; the settling is slow (observer modes with ~110 s time "
-        "constants, Table 2).", "",
+        " Agreement: like the paper's Fig. 4 the vehicle settles at 5 m altitude and "
+        "follows the seabed with a small error.", "",
         "## Fig. 5: time evolution, t in [600, 1000] s", "",
         "![Fig. 5](fig5_time_evolution.png)", "", cap5 +
-        " The paper's Fig. 5 shows errors of order 1 m on its rougher seabed; on the "
-        "nearly flat Bering transect ours are centimetres, so the magnitudes are not "
+        " The paper's Fig. 5 shows errors of order 1 m on its rougher seabed; ours are "
+        "centimetres on the smoother terrain model, so the magnitudes are not "
         "comparable, only the smooth, unsaturated behaviour is.", "",
     ])
     files["report.md"] = report
     files["tables.json"] = json.dumps({
-        "table2": t2, "table3": t3, "table4": t4,
-        "fig2": info2, "fig3": {str(k): v for k, v in info3.items()},
+        "table2": t2, "table3": t3, "table3b": t3b, "table4": t4,
+        "fig2": info2, "fig3": info3,
         "wall_s": round(wall, 2)}, indent=2, default=float) + "\n"
     say("done")
     return files

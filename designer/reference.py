@@ -651,6 +651,14 @@ class ReferenceController:
         """Absolute exo-state estimate ``[xi_0 (m), xi_1 .. xi_2N (m)]``."""
         return [self.eta2[0] + self.z_ref] + self.eta2[1:]
 
+    def seabed_estimate(self) -> float:
+        """The seabed observer's output ``F eta2`` as an absolute depth (m), as
+        ``bf_seabed_estimate`` (same summation order: bitwise equal in double)."""
+        fe = 0.0
+        for i in range(self.n_xi):
+            fe = fe + self.F[i] * self.eta2[i]
+        return fe + self.z_ref
+
     def snapshot(self) -> dict[str, Any]:
         """The complete state, keyed like the members of ``struct bf_controller``."""
         return {

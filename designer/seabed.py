@@ -40,6 +40,8 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "BATHYMETRY_ENV",
     "MONTEREY_END_XY",
+    "MONTEREY_FLANK_END_XY",
+    "MONTEREY_FLANK_START_XY",
     "MONTEREY_START_XY",
     "SINUSOID_AMPLITUDE_M",
     "SINUSOID_MEAN_M",
@@ -56,7 +58,9 @@ __all__ = [
     "load_csv",
     "load_grid",
     "monterey_canyon_transect",
+    "monterey_flank_transect",
     "portsmouth_transect",
+    "random_transects",
     "resolve_seabed",
     "sinusoid",
     "sinusoid_depth",
@@ -80,6 +84,14 @@ SINUSOID_PHASE_RAD = math.pi / 4.0
 #: line that crosses the canyon head where its axis runs roughly east-west.
 MONTEREY_START_XY = (1000.0, 250.0)
 MONTEREY_END_XY = (1000.0, 2050.0)
+
+#: Monterey flank transect endpoints (grid-local metres): an 800 m line heading
+#: about 146 deg (north-west, measured from east) down the south-eastern flank
+#: of the canyon head, 21 to 100 m deep (21 to 45 m over the 500 m a 1000 s run at
+#: 0.5 m/s covers) with slopes up to about 7 deg over 10 m there:
+#: relief on the 100 m scale of the paper's T_x, like its Azores seabed.
+MONTEREY_FLANK_START_XY = (1536.0, 366.0)
+MONTEREY_FLANK_END_XY = (873.0, 813.0)
 
 _UNIFORM_RTOL = 1e-6  # relative tolerance on the sample spacing
 _COUNT_EPS = 1e-9  # slack when counting samples that fit in a length
@@ -1030,6 +1042,88 @@ def monterey_canyon_transect(spacing_m: float = 1.0) -> Seabed:
     return cut_transect(grid, MONTEREY_START_XY, MONTEREY_END_XY, spacing_m, name="monterey")
 
 
+def monterey_flank_transect(spacing_m: float = 1.0) -> Seabed:
+    """Transect down the flank of the Monterey Canyon head.
+
+    A bilinear cut of ``monterey_canyon_grid.npz`` along the 800 m line from
+    :data:`MONTEREY_FLANK_START_XY` to :data:`MONTEREY_FLANK_END_XY`
+    (grid-local metres). The terrain model's 8-10 m cells make it smooth below
+    about 20 m, so its relief is on the scale of ``T_x = 100`` m.
+
+    Parameters
+    ----------
+    spacing_m : float
+        Along-track sample spacing (m).
+
+    Returns
+    -------
+    Seabed
+        Named ``"monterey_flank"``.
+
+    Raises
+    ------
+    SeabedError
+        If the folder or grid is missing or invalid.
+    """
+    grid = load_grid(_shipped(_MONTEREY_GRID))
+    return cut_transect(grid, MONTEREY_FLANK_START_XY, MONTEREY_FLANK_END_XY, spacing_m,
+                        name="monterey_flank")
+
+
+def random_transects(grid: Grid, count: int, length_m: float, seed: int,
+                     max_slope_deg: float = 25.0, spacing_m: float = 1.0,
+                     prefix: str = "cut") -> list[Seabed]:
+    """Seeded straight transects of a grid, for surveys over many seabeds.
+
+    Start points and headings are drawn uniformly with
+    ``numpy.random.default_rng(seed)``; a candidate is kept when it stays in
+    the grid, crosses no cells without data and its steepest slope over 10 m
+    baselines is at most ``max_slope_deg``. Gives up after ``50 count`` draws.
+
+    Parameters
+    ----------
+    grid : Grid
+        Source grid.
+    count : int
+        Number of transects wanted.
+    length_m : float
+        Length of each (m).
+    seed : int
+        Seed of the draw.
+    max_slope_deg : float
+        Steepest 10 m slope kept (deg).
+    spacing_m : float
+        Sample spacing (m).
+    prefix : str
+        Names are ``f"{prefix}{i}"``.
+
+    Returns
+    -------
+    list of Seabed
+        Up to ``count`` transects, in the order drawn.
+    """
+    rng = np.random.default_rng(seed)
+    out: list[Seabed] = []
+    step = max(1, int(round(10.0 / spacing_m)))
+    for _ in range(50 * count):
+        if len(out) == count:
+            break
+        p0 = rng.uniform((0.0, 0.0), (grid.width_m, grid.height_m))
+        ang = rng.uniform(0.0, 2.0 * math.pi)
+        p1 = p0 + length_m * np.array([math.cos(ang), math.sin(ang)])
+        if not (0.0 <= p1[0] <= grid.width_m and 0.0 <= p1[1] <= grid.height_m):
+            continue
+        try:
+            sb = cut_transect(grid, p0, p1, spacing_m, name=f"{prefix}{len(out)}")
+        except SeabedError:
+            continue
+        z = sb.depth[::step]
+        slope = math.degrees(math.atan(float(np.max(np.abs(np.diff(z)))) / (step * spacing_m)))
+        if slope <= max_slope_deg:
+            out.append(sb)
+    return out
+
+
 def resolve_seabed(spec: str) -> Seabed:
     """Map a command-line seabed specification to a :class:`Seabed`.
 
@@ -1037,7 +1131,8 @@ def resolve_seabed(spec: str) -> Seabed:
     ----------
     spec : str
         ``"sinusoid"`` (the paper's seabed, :func:`sinusoid`), ``"portsmouth"``,
-        ``"bering"``, ``"monterey"`` (the shipped transects; case-insensitive),
+        ``"bering"``, ``"monterey"``, ``"monterey_flank"`` (the shipped
+        transects; case-insensitive),
         or else the path of a CSV file for :func:`load_csv`.
 
     Returns
@@ -1053,13 +1148,15 @@ def resolve_seabed(spec: str) -> Seabed:
     key = spec.strip()
     if not key:
         raise SeabedError(
-            "seabed: empty specification (use sinusoid, portsmouth, bering, monterey or a CSV path)"
+            "seabed: empty specification (use sinusoid, portsmouth, bering, monterey, "
+            "monterey_flank or a CSV path)"
         )
     named = {
         "sinusoid": sinusoid,
         "portsmouth": portsmouth_transect,
         "bering": bering_transect,
         "monterey": monterey_canyon_transect,
+        "monterey_flank": monterey_flank_transect,
     }
     factory = named.get(key.lower())
     if factory is not None:

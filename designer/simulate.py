@@ -24,6 +24,15 @@ velocities). The body-frame current is ``(-sin th, cos th) w_c``; adding it to
 ``(u, w)`` in eqs. (1a, 1b) gives the equations above: the current simply adds
 to the NED depth rate. The surge autopilot holds the speed through water.
 
+6-DOF plant (``SimOptions.plant = "sixdof"``, C back end only): the vehicle of
+:mod:`designer.sixdof` (Table 1 plus Fossen's REMUS 100) with its surge,
+pitch-rate and heading inner loops, state ``[x, y, z, phi, theta, psi, u, v,
+w, p, q, r, delta_s, delta_r, T]``. The loop, the measurements, the metrics
+and the log see its vertical-plane view ``[x, z, w, theta, u, q]`` (north
+position, depth, body heave, pitch, surge, pitch rate); the altimeter stays
+vertical in NED. ``b_u``, ``b_q`` add to ``u'``, ``q'`` and ``w_c`` to the
+depth rate, as here.
+
 Altitude: ``h = z_s(x) - z``, the *vertical* distance from the vehicle to the
 seabed below it (the echo sounder is taken as pointing straight down in NED).
 
@@ -78,6 +87,7 @@ import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +96,8 @@ import numpy as np
 from designer import controllers as ctl
 from designer.config import Config, ConfigError, Vehicle
 from designer.seabed import Seabed, SeabedError, resolve_seabed
+from designer.sixdof import SD_FIELDS, SixDofParams
+from designer.sixdof import pack as pack_sixdof
 
 CONTROLLERS = ("regulator", "simple", "pid")
 BACKENDS = ("auto", "c", "python")
@@ -96,6 +108,32 @@ PAPER_Z0 = 30.0
 
 class SimulationError(RuntimeError):
     """The simulation could not be run (no C compiler, missing controller, ...): exit 1."""
+
+
+class Plant(StrEnum):
+    """The simulated vehicle: the vertical-plane model (module docstring) or the
+    6-DOF vehicle with its inner loops (:mod:`designer.sixdof`, C back end only)."""
+
+    VERTICAL = "vertical"
+    SIXDOF = "sixdof"
+
+    @classmethod
+    def parse(cls, value: Any) -> Plant:
+        """``vertical``, ``sixdof`` or the CLI spelling ``6dof``; else :class:`ConfigError`."""
+        v = str(value).strip().lower()
+        if v == "6dof":
+            return cls.SIXDOF
+        try:
+            return cls(v)
+        except ValueError:
+            raise ConfigError("plant", f"unknown plant {value!r}; choose vertical or 6dof"
+                              ) from None
+
+
+#: CLI spellings: ``6dof`` is the REMUS 100 set (``SixDofParams()``), ``6dof-paper``
+#: the same vehicle with the paper's inner-loop assumptions
+#: (``SixDofParams.paper_assumptions()``).
+PLANTS = ("vertical", "6dof", "6dof-paper")
 
 
 # ------------------------------------------------------------------ options
@@ -184,6 +222,12 @@ class SimOptions:
     converge_tol : float or None
         ``converged`` needs ``max |e|`` over the last quarter of the window
         at most this (m); ``None``: ``0.5 h_d``.
+    plant : Plant or str
+        ``vertical`` (default) or ``sixdof`` (also ``6dof``): the 6-DOF vehicle
+        of :mod:`designer.sixdof`; its Table 1 terms come from ``vehicle``
+        (or ``cfg.vehicle``), so the Monte Carlo perturbs them too.
+    sixdof : SixDofParams or None
+        The 6-DOF parameters beyond Table 1; ``None``: ``SixDofParams()``.
     """
 
     t_final: float = 1000.0
@@ -199,6 +243,8 @@ class SimOptions:
     vehicle: Vehicle | None = None
     log_dt: float | None = 0.1
     converge_tol: float | None = None
+    plant: Plant | str = Plant.VERTICAL
+    sixdof: SixDofParams | None = None
 
 
 def default_initial_depth(seabed: Seabed, cfg: Config) -> float:
@@ -220,9 +266,12 @@ def default_initial_depth(seabed: Seabed, cfg: Config) -> float:
 # ------------------------------------------------------------------ results
 
 
-#: Columns of the log (one row per ``log_dt``, at control instants).
+#: Columns of the log (one row per ``log_dt``, at control instants, after the
+#: controller's step). ``z_s_est`` is the seabed depth the controller believes
+#: (m): the regulator's observer output ``F eta2`` (``bf_seabed_estimate``),
+#: the held measured seabed depth for ``simple`` and ``pid``.
 LOG_COLUMNS = ("t", "x", "z", "w", "theta", "u", "q", "u_ref", "q_ref", "z_s", "e",
-               "depth_meas", "altitude_meas", "flags")
+               "depth_meas", "altitude_meas", "flags", "z_s_est")
 
 
 @dataclass
@@ -237,12 +286,14 @@ class SimResult:
     z0: float
     wall_s: float
     warnings: list[str] = field(default_factory=list)
+    plant: str = "vertical"
 
     def to_json(self) -> dict[str, Any]:
         """The ``simulate --json`` object (``interfaces.md`` keys first)."""
         out = dict(self.metrics)
         out.update({"controller": self.controller, "seabed": self.seabed,
-                    "backend": self.backend, "z0": self.z0, "wall_s": round(self.wall_s, 4),
+                    "backend": self.backend, "plant": self.plant, "z0": self.z0,
+                    "wall_s": round(self.wall_s, 4),
                     "warnings": list(self.warnings)})
         cleaned: dict[str, Any] = _json_clean(out)
         return cleaned
@@ -273,6 +324,9 @@ P_FIELDS = (
     "x0", "z0", "w0", "th0", "u0", "q0",
     "h_d", "t_ss", "t_end", "seabed_kind", "sb_mean", "sb_amp", "sb_k", "sb_phase", "sb_dx",
     "ctrl", "has_dist", "z_abort", "q_max",
+    # 6-DOF plant (designer/sixdof.py): 0 = vertical plane, 1 = 6-DOF; then its
+    # packed parameters (layout sixdof.SD_FIELDS; zeros for the vertical plant)
+    "plant", *(f"sd_{name}" for name in SD_FIELDS),
 )
 P = {name: i for i, name in enumerate(P_FIELDS)}
 
@@ -399,7 +453,17 @@ def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions
         "sb_phase": sb_pars[3], "sb_dx": sb_pars[4], "ctrl": CTRL_KIND[controller],
         "has_dist": float(np.any(dist[:, [0, 1, 4, 7]] != 0.0)), "z_abort": 1e4,
         "q_max": cfg.limits.q_max,
+        "plant": 0.0,
     }
+    sd = np.zeros(len(SD_FIELDS))
+    if Plant.parse(o.plant) is Plant.SIXDOF:
+        vals["plant"] = 1.0
+        try:
+            sd = pack_sixdof(o.sixdof or SixDofParams(), veh, cfg.autopilot)
+        except ValueError as exc:
+            name, _, why = str(exc).partition(": ")
+            raise ConfigError(name, why or str(exc)) from None
+    vals.update({f"sd_{name}": float(sd[i]) for i, name in enumerate(SD_FIELDS)})
     Pv = np.array([float(vals[k]) for k in P_FIELDS])
     return RunSpec(Pv, np.ascontiguousarray(dist), sb_arr, nd, na,
                    np.ascontiguousarray(ctrl_params, dtype=float), controller)
@@ -566,8 +630,15 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
     """The loop in Python with any controller object (``init``/``step``; see module doc).
 
     Returns the metric accumulators and the log (rows x ``LOG_COLUMNS``).
+
+    Raises
+    ------
+    SimulationError
+        For the 6-DOF plant, which only the C core has.
     """
     Pv = spec.P
+    if Pv[P["plant"]] != 0.0:
+        raise SimulationError("the 6-DOF plant runs on the C back end")
     plant = _PyPlant(spec)
     n_ctrl, n_sub, n_alt = (int(Pv[P[k]]) for k in ("n_ctrl", "n_sub", "n_alt"))
     log_every = int(Pv[P["log_every"]])
@@ -612,8 +683,11 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
             Mv[M["n_qsat"]] += 1.0
         if log_every and k % log_every == 0:
             zs = plant.seabed(s[0])
+            est = controller.seabed_estimate() if hasattr(controller, "seabed_estimate") \
+                else math.nan
             rows.append([tk, s[0], s[1], s[2], s[3], s[4], s[5], u_ref, q_ref, zs,
-                         zs - h_d - s[1], depth, alt if fresh else math.nan, float(flags)])
+                         zs - h_d - s[1], depth, alt if fresh else math.nan, float(flags),
+                         float(est)])
         for j in range(n_sub):
             s = plant.rk4(dtp, s, u_ref, q_ref, dlo, dhi, j * fh, fh)
             n_plant += 1
@@ -923,6 +997,167 @@ static void acc(double *M, const double *P, double t, double e, double alt, doub
     }
 }
 
+/* ----------------------------------------------------- 6-DOF plant
+   designer/sixdof.py: state [x y z phi theta psi u v w p q r delta_s delta_r T],
+   inner loops (pitch rate -> stern planes, surge -> thrust, heading -> rudder)
+   evaluated inside the right-hand side (plant rate). sp = P + P_sd_M00. */
+#define NS6 15
+#define SDM(i, j) sp[SD_M00 + 6 * (i) + (j)]
+#define SDMI(i, j) sp[SD_Mi00 + 6 * (i) + (j)]
+
+static double sat2(double v, double lo, double hi)
+{
+    return v > hi ? hi : (v < lo ? lo : v);
+}
+
+static void ap6(const double *sp, const double *s, double ur, double qr, double *cmd)
+{
+    double phi = s[3], th = s[4], psi = s[5], u = s[6], q = s[10], r = s[11];
+    double us = fabs(u) > sp[SD_u_sched_min] ? fabs(u) : sp[SD_u_sched_min];
+    double dyn = 0.5 * sp[SD_rho] * us * us, g5, mreq, mdel, epsi, nreq, ndel, drag, tc;
+    double wp = sp[SD_w_psi], zp = sp[SD_z_psi];
+    g5 = (sp[SD_zg] * sp[SD_W] - sp[SD_zb] * sp[SD_B]) * sin(th)
+       + (sp[SD_xg] * sp[SD_W] - sp[SD_xb] * sp[SD_B]) * cos(th) * cos(phi);
+    mreq = SDM(4, 4) * sp[SD_lam_q] * (qr - q) + sp[SD_D55] * q + g5;
+    mdel = sp[SD_xs] * dyn * sp[SD_As] * sp[SD_CLs];
+    cmd[0] = sat(mreq / mdel, sp[SD_delta_max]);
+    epsi = remainder(psi, 6.283185307179586);
+    nreq = SDM(5, 5) * (-wp * wp * epsi - 2.0 * zp * wp * r) + sp[SD_D66] * r;
+    ndel = -sp[SD_xr] * dyn * sp[SD_Ar] * sp[SD_CLr];
+    cmd[1] = sat(nreq / ndel, sp[SD_delta_max]);
+    drag = sp[SD_D11] * exp(-3.0 * fabs(u)) * u + sp[SD_X_drag] * fabs(u) * u;
+    tc = (SDM(0, 0) * sp[SD_lam_s] * (ur - u) + drag) / (1.0 - sp[SD_t_prop]);
+    cmd[2] = sat2(tc, sp[SD_T_min], sp[SD_T_max]);
+}
+
+static void cross3(const double *a, const double *b, double *c)
+{
+    c[0] = a[1] * b[2] - a[2] * b[1];
+    c[1] = a[2] * b[0] - a[0] * b[2];
+    c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* d = (b_u, b_q, w_c). */
+static void rhs6(const double *sp, const double *d, const double *s, double ur, double qr,
+                 double *ds)
+{
+    double phi = s[3], th = s[4], psi = s[5];
+    double u = s[6], v = s[7], w = s[8], p = s[9], q = s[10], r = s[11];
+    double dls = s[12], dlr = s[13], thr = s[14];
+    double cph = cos(phi), sph = sin(phi), cth = cos(th), sth = sin(th);
+    double cps = cos(psi), sps = sin(psi);
+    double a1[3], a2[3], c1[3], c2[3], c3[3], f[6], cmd[3];
+    double Ur, ex, L, T, cd, dx, yh = 0.0, nh = 0.0, W, B, xg, yg, zg, xb, yb, zb;
+    double ks, kr, zs, yr, rho = sp[SD_rho];
+    int i, j;
+    /* kinematics */
+    ds[0] = cps * cth * u + (-sps * cph + cps * sth * sph) * v
+          + (sps * sph + cps * cph * sth) * w;
+    ds[1] = sps * cth * u + (cps * cph + sph * sth * sps) * v
+          + (-cps * sph + sth * sps * cph) * w;
+    ds[2] = -sth * u + cth * sph * v + cth * cph * w + d[2];
+    ds[3] = p + sph * sth / cth * q + cph * sth / cth * r;
+    ds[4] = cph * q - sph * r;
+    ds[5] = sph / cth * q + cph / cth * r;
+    /* Coriolis: C(nu) nu = [nu2 x a1; nu1 x a1 + nu2 x a2], a = sym(M) nu */
+    for (i = 0; i < 3; ++i) {
+        a1[i] = 0.0; a2[i] = 0.0;
+        for (j = 0; j < 6; ++j) {
+            a1[i] += 0.5 * (SDM(i, j) + SDM(j, i)) * s[6 + j];
+            a2[i] += 0.5 * (SDM(3 + i, j) + SDM(j, 3 + i)) * s[6 + j];
+        }
+    }
+    cross3(s + 9, a1, c1);
+    cross3(s + 6, a1, c2);
+    cross3(s + 9, a2, c3);
+    /* cross-flow drag (Fossen crossFlowDrag, 20 midpoint strips) */
+    L = sp[SD_cf_L]; T = sp[SD_cf_T]; cd = sp[SD_cf_Cd]; dx = L / 20.0;
+    for (i = 0; i < 20; ++i) {
+        double xl = -0.5 * L + 0.5 * dx + (double)i * dx, vr = v + xl * r;
+        double ucf = fabs(vr) * vr;
+        yh -= 0.5 * rho * T * cd * ucf * dx;
+        nh -= 0.5 * rho * T * cd * xl * ucf * dx;
+    }
+    W = sp[SD_W]; B = sp[SD_B]; xg = sp[SD_xg]; yg = sp[SD_yg]; zg = sp[SD_zg];
+    xb = sp[SD_xb]; yb = sp[SD_yb]; zb = sp[SD_zb];
+    Ur = sqrt(u * u + v * v + w * w);
+    ex = exp(-3.0 * Ur);
+    ks = 0.5 * rho * (u * u + w * w) * sp[SD_As] * sp[SD_CLs];
+    kr = 0.5 * rho * (u * u + v * v) * sp[SD_Ar] * sp[SD_CLr];
+    zs = -ks * dls;
+    yr = -kr * dlr;
+    /* f = tau - C nu - d - g */
+    f[0] = (1.0 - sp[SD_t_prop]) * thr - kr * dlr * dlr - ks * dls * dls
+         - c1[0] - (sp[SD_D11] * ex * u + sp[SD_X_drag] * Ur * u) - (W - B) * sth;
+    f[1] = yr + yh - c1[1] - sp[SD_D22] * ex * v + (W - B) * cth * sph;
+    f[2] = sp[SD_fin_heave] * zs - c1[2] - (-sp[SD_Z_w] * w - sp[SD_Z_ww] * w * fabs(w))
+         + (W - B) * cth * cph;
+    f[3] = sp[SD_k_Q] * thr - (c2[0] + c3[0]) - sp[SD_D44] * p
+         - (-(yg * W - yb * B) * cth * cph + (zg * W - zb * B) * cth * sph);
+    f[4] = -sp[SD_xs] * zs - (c2[1] + c3[1]) - sp[SD_D55] * q
+         - ((zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cph);
+    f[5] = sp[SD_xr] * yr + nh - (c2[2] + c3[2]) - sp[SD_D66] * r
+         - (-(xg * W - xb * B) * cth * sph - (yg * W - yb * B) * sth);
+    for (i = 0; i < 6; ++i) {
+        double acc_ = 0.0;
+        for (j = 0; j < 6; ++j) acc_ += SDMI(i, j) * f[j];
+        ds[6 + i] = acc_;
+    }
+    ds[6] += d[0];
+    ds[10] += d[1];
+    ap6(sp, s, ur, qr, cmd);
+    ds[12] = (cmd[0] - dls) / sp[SD_T_delta];
+    ds[13] = (cmd[1] - dlr) / sp[SD_T_delta];
+    ds[14] = (cmd[2] - thr) / sp[SD_T_n];
+}
+
+static void rk4_6(const double *sp, double h, double *s, double ur, double qr,
+                  const double *lo, const double *hi, double f0, double fh)
+{
+    double k1[NS6], k2[NS6], k3[NS6], k4[NS6], tmp[NS6], d[3];
+    int i;
+    dist_at(lo, hi, f0, d);
+    rhs6(sp, d, s, ur, qr, k1);
+    dist_at(lo, hi, f0 + 0.5 * fh, d);
+    for (i = 0; i < NS6; ++i) tmp[i] = s[i] + 0.5 * h * k1[i];
+    rhs6(sp, d, tmp, ur, qr, k2);
+    for (i = 0; i < NS6; ++i) tmp[i] = s[i] + 0.5 * h * k2[i];
+    rhs6(sp, d, tmp, ur, qr, k3);
+    dist_at(lo, hi, f0 + fh, d);
+    for (i = 0; i < NS6; ++i) tmp[i] = s[i] + h * k3[i];
+    rhs6(sp, d, tmp, ur, qr, k4);
+    for (i = 0; i < NS6; ++i)
+        s[i] = s[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+}
+
+/* The 6-DOF initial state: wings level, psi = 0, actuators at their commands. */
+static void init6(const double *sp, const double *P, double *s6)
+{
+    double cmd[3];
+    int i;
+    for (i = 0; i < NS6; ++i) s6[i] = 0.0;
+    s6[0] = P[P_x0]; s6[2] = P[P_z0]; s6[4] = P[P_th0]; s6[6] = P[P_u0];
+    s6[8] = P[P_w0]; s6[10] = P[P_q0];
+    ap6(sp, s6, P[P_u0], P[P_q0], cmd);
+    s6[12] = cmd[0]; s6[13] = cmd[1]; s6[14] = cmd[2];
+}
+
+/* Vertical-plane view [x, z, w, theta, u, q] of the 6-DOF state (log, metrics). */
+static int view6(const double *s6, double *s)
+{
+    int i, ok = 1;
+    s[0] = s6[0]; s[1] = s6[2]; s[2] = s6[8]; s[3] = s6[4]; s[4] = s6[6]; s[5] = s6[10];
+    for (i = 0; i < NS6; ++i) ok = ok && isfinite(s6[i]);
+    return ok;
+}
+
+/* Test hook: ds = rhs of the 6-DOF plant (sp: the packed vector of sixdof.pack). */
+void sim_sixdof_rhs(const double *sp, const double *s, double ur, double qr, const double *d,
+                    double *ds)
+{
+    rhs6(sp, d, s, ur, qr, ds);
+}
+
 int sim_abi_version(void) { return @ABI@; }
 int sim_has_regulator(void) { return BF_HAVE_REGULATOR; }
 
@@ -940,6 +1175,9 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
     double s[6], alt = NAN, u_ref = 0.0, q_ref = 0.0, zs, dlo[3], dhi[3];
     double fh = 1.0 / (double)P[P_n_sub];
     int kind = (int)P[P_ctrl], diverged = 0, i;
+    int plant6 = P[P_plant] != 0.0;
+    const double *sp = P + P_sd_M00;
+    double s6[NS6];
     simple_t cs;
     pid_t_ cpid;
 #if BF_HAVE_REGULATOR
@@ -952,6 +1190,10 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
     sb.k = P[P_sb_k]; sb.phase = P[P_sb_phase]; sb.dx = P[P_sb_dx]; sb.d = sbarr; sb.n = sb_n;
     s[0] = P[P_x0]; s[1] = P[P_z0]; s[2] = P[P_w0]; s[3] = P[P_th0]; s[4] = P[P_u0];
     s[5] = P[P_q0];
+    if (plant6) {
+        init6(sp, P, s6);
+        (void)view6(s6, s);
+    }
     memset(&cs, 0, sizeof cs);
     memset(&cpid, 0, sizeof cpid);
 #if BF_HAVE_REGULATOR
@@ -1008,14 +1250,24 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
             r[0] = tk; for (i = 0; i < 6; ++i) r[1 + i] = s[i];
             r[7] = u_ref; r[8] = q_ref; r[9] = zs; r[10] = zs - h_d - s[1];
             r[11] = depth; r[12] = fresh ? alt : NAN; r[13] = (double)flags;
+            r[14] = kind == 1 ? cs.zs : (kind == 2 ? cpid.zs : NAN);
+#if BF_HAVE_REGULATOR
+            if (kind == 0) r[14] = (double)bf_seabed_estimate(&creg);
+#endif
             ++row;
         }
         for (j = 0; j < n_sub; ++j) {
             double t;
-            rk4(&pl, dtp, s, u_ref, q_ref, dlo, dhi, (double)j * fh, fh);
+            int ok6 = 1;
+            if (plant6) {
+                rk4_6(sp, dtp, s6, u_ref, q_ref, dlo, dhi, (double)j * fh, fh);
+                ok6 = view6(s6, s);
+            } else {
+                rk4(&pl, dtp, s, u_ref, q_ref, dlo, dhi, (double)j * fh, fh);
+            }
             ++n_plant;
             t = (double)n_plant * dtp;
-            if (!(isfinite(s[0]) && isfinite(s[1]) && isfinite(s[2]) && isfinite(s[3])
+            if (!ok6 || !(isfinite(s[0]) && isfinite(s[1]) && isfinite(s[2]) && isfinite(s[3])
                   && isfinite(s[4]) && isfinite(s[5])) || fabs(s[1]) > z_abort) {
                 diverged = 1;
                 break;
@@ -1032,13 +1284,14 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
 }
 """
 
-_ABI = 7
+_ABI = 8
 
 
 def core_source() -> str:
     """The C source of the simulation core (index macros generated from the Python layout)."""
     lines = [f"#define P_{name} {i}" for i, name in enumerate(P_FIELDS)]
     lines += [f"#define M_{name} {i}" for i, name in enumerate(M_FIELDS)]
+    lines += [f"#define SD_{name} {i}" for i, name in enumerate(SD_FIELDS)]
     lines.append(f"#define M_COUNT {len(M_FIELDS)}")
     lines.append("#ifndef BF_HAVE_REGULATOR\n#define BF_HAVE_REGULATOR 0\n#endif")
     lines.append("#ifndef BF_STEP_RETURNS_INT\n#define BF_STEP_RETURNS_INT 1\n#endif")
@@ -1142,6 +1395,22 @@ def _load(lib_path: str | Path) -> Any:
 
 def _ptr(a: np.ndarray) -> Any:
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+def sixdof_rhs_c(lib_path: str | Path, sp: np.ndarray, s: np.ndarray, u_ref: float,
+                 q_ref: float, d: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+    """The C core's 6-DOF right-hand side (``sim_sixdof_rhs``), for tests against
+    :func:`designer.sixdof.rhs`; ``sp`` from :func:`designer.sixdof.pack`."""
+    lib = _load(lib_path)
+    fn = lib.sim_sixdof_rhs
+    dp = ctypes.POINTER(ctypes.c_double)
+    fn.argtypes = [dp, dp, ctypes.c_double, ctypes.c_double, dp, dp]
+    fn.restype = None
+    arrs = [np.ascontiguousarray(a, dtype=float) for a in (sp, s, d)]
+    out = np.zeros(15)
+    fn(_ptr(arrs[0]), _ptr(arrs[1]), ctypes.c_double(u_ref), ctypes.c_double(q_ref),
+       _ptr(arrs[2]), _ptr(out))
+    return out
 
 
 def run_c(spec: RunSpec, lib_path: str | Path) -> tuple[np.ndarray, np.ndarray]:
@@ -1317,9 +1586,14 @@ def simulate(cfg: Config, seabed: Seabed | str, controller: str = "regulator",
         raise ConfigError("backend", f"unknown backend {backend!r}; choose one of "
                           + ", ".join(BACKENDS))
     o = options or SimOptions()
+    plant = Plant.parse(o.plant)
+    if plant is Plant.SIXDOF and backend == "python":
+        raise SimulationError("the 6-DOF plant runs on the C back end")
     sb = _resolve(seabed)
     t0 = time.perf_counter()
     warnings: list[str] = []
+    if setup is None and plant is Plant.SIXDOF:
+        setup = make_controller(controller, cfg, design, need_c=True)
     if setup is None:
         try:
             setup = make_controller(controller, cfg, design, need_c=backend != "python")
@@ -1340,7 +1614,7 @@ def simulate(cfg: Config, seabed: Seabed | str, controller: str = "regulator",
             Mv, log = run_c(spec, lib)
             used = "c"
         except SimulationError as exc:
-            if backend == "c":
+            if backend == "c" or plant is Plant.SIXDOF:
                 raise
             warnings.append(f"C back end unavailable ({exc}); using the Python loop")
             used = "python"
@@ -1351,7 +1625,7 @@ def simulate(cfg: Config, seabed: Seabed | str, controller: str = "regulator",
     z0 = float(spec.P[P["z0"]])
     logd = {c: log[:, i].copy() for i, c in enumerate(LOG_COLUMNS)}
     return SimResult(metrics, logd, controller, used, sb.name, z0,
-                     time.perf_counter() - t0, warnings)
+                     time.perf_counter() - t0, warnings, plant=str(plant))
 
 
 # ------------------------------------------------------------ Monte Carlo
@@ -1395,6 +1669,142 @@ def _mc_worker(task: tuple[Any, ...]) -> list[tuple[int, dict[str, Any]]]:
     return out
 
 
+def _mc_dask_worker(task: tuple[Any, ...]) -> list[tuple[int, dict[str, Any]]]:
+    """:func:`_mc_worker` for a dask worker, which may be on another machine.
+
+    ``task`` carries the C sources of the controller (``regulator_files``, or
+    ``None``) instead of a library path; the worker compiles the core itself
+    (cached per source hash under its own :func:`cache_dir`, so every chunk
+    after the first reuses it). It also carries the hash of the client's
+    :func:`core_source`: a worker with another version of this package would
+    read the run specs with another layout.
+    """
+    files, core_sha, items, tol = task
+    if _core_sha() != core_sha:
+        raise SimulationError("this dask worker has another version of bottomfollow (its "
+                              "simulation core differs); install the same one on every worker")
+    return _mc_worker((str(build_core(files)), items, tol))
+
+
+def _core_sha() -> str:
+    return hashlib.sha256(core_source().encode()).hexdigest()
+
+
+#: Schemes of a dask.distributed scheduler address (``distributed.comm``).
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+#: Seconds to wait for the dask scheduler, and then for at least one worker.
+DASK_TIMEOUT_S = 10.0
+
+
+def check_dask_address(address: Any) -> str:
+    """``address`` stripped, if it looks like ``SCHEME://HOST[:PORT]``.
+
+    Raises
+    ------
+    ConfigError
+        (field ``dask``) an empty address, or one without a known scheme, a
+        host or a valid port.
+    """
+    from urllib.parse import urlsplit
+
+    if not isinstance(address, str) or not address.strip():
+        raise ConfigError("dask", f"needs a scheduler address such as tcp://127.0.0.1:8786, "
+                          f"got {address!r}")
+    addr = address.strip()
+    hint = "expected SCHEME://HOST:PORT such as tcp://127.0.0.1:8786"
+    if "://" not in addr:
+        raise ConfigError("dask", f"{addr!r} has no scheme; {hint}")
+    scheme, rest = addr.split("://", 1)
+    if scheme.lower() not in DASK_SCHEMES:
+        raise ConfigError("dask", f"{addr!r}: unknown scheme {scheme!r} (one of "
+                          + ", ".join(DASK_SCHEMES) + ")")
+    if scheme.lower() != "inproc":
+        parts = urlsplit(addr)
+        try:
+            port = parts.port
+        except ValueError:
+            raise ConfigError("dask", f"{addr!r}: bad port; {hint}") from None
+        if not parts.hostname or port == 0 or parts.path not in ("", "/") \
+                or parts.query or parts.fragment:
+            raise ConfigError("dask", f"{addr!r}: no host or a malformed address; {hint}")
+    elif not rest:
+        raise ConfigError("dask", f"{addr!r}: no host; {hint}")
+    return addr
+
+
+def _run_dask(address: str, make_tasks: Callable[[int], list[tuple[Any, ...]]], runs: int,
+              show: bool, t0: float) -> tuple[dict[int, dict[str, Any]], int]:
+    """Run the Monte Carlo on the dask scheduler at ``address``.
+
+    ``make_tasks(n_workers)`` gives the :func:`_mc_dask_worker` tasks, chunked
+    for the cluster's worker count. Returns the metrics by run index and the
+    number of dask workers.
+    """
+    import importlib.util
+
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise SimulationError("--dask needs dask.distributed, which is not installed: "
+                              "pip install 'dask[distributed]'") from None
+    try:
+        client = Client(address, timeout=DASK_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise SimulationError(f"cannot reach the dask scheduler at {address}: {why}") from None
+    results: dict[int, dict[str, Any]] = {}
+    try:
+        try:
+            client.wait_for_workers(1, timeout=DASK_TIMEOUT_S)
+        except (OSError, TimeoutError) as exc:
+            raise SimulationError(f"the dask scheduler at {address} has no workers "
+                                  f"(waited {DASK_TIMEOUT_S:g} s)") from exc
+        n_workers = max(1, len(client.nthreads()))
+        # a worker that cannot import ``designer`` dies on its first task and the
+        # campaign would hang: ask first, with a stdlib function
+        cannot = [w for w, spec in client.run(importlib.util.find_spec, "designer").items()
+                  if spec is None]
+        if cannot:
+            raise SimulationError(f"{len(cannot)} of the dask workers at {address} cannot import "
+                                  f"the designer package (e.g. {cannot[0]}); install bottomfollow "
+                                  "on every worker")
+        futures = [client.submit(_mc_dask_worker, task, pure=False)
+                   for task in make_tasks(n_workers)]
+        done = as_completed(futures, loop=client.loop)
+        checked = no_workers_since = time.monotonic()
+        while not done.is_empty():
+            batch = done.next_batch(block=False)
+            if not batch:
+                time.sleep(0.02)
+                now = time.monotonic()
+                if now - checked > 1.0:  # every worker gone (crashed): fail, do not hang
+                    checked = now
+                    if client.nthreads():
+                        no_workers_since = now
+                    elif now - no_workers_since > DASK_TIMEOUT_S:
+                        raise SimulationError(
+                            f"all workers left the dask scheduler at {address} for more than "
+                            f"{DASK_TIMEOUT_S:g} s with {runs - len(results)} runs to go (did "
+                            "they crash? see the worker logs)")
+                continue
+            for fut in batch:
+                try:
+                    got = fut.result()
+                except (SimulationError, KeyboardInterrupt):
+                    raise
+                except Exception as exc:  # a worker-side failure: one line, no traceback
+                    msg = str(exc).splitlines()[0] if str(exc) else ""
+                    raise SimulationError(f"a dask task failed on the cluster at {address}: "
+                                          f"{type(exc).__name__}: {msg}") from None
+                for i, m in got:
+                    results[i] = m
+                if show:
+                    _progress_bar(len(results), runs, t0)
+    finally:
+        client.close()
+    return results, n_workers
+
+
 @dataclass
 class MonteCarloResult:
     """Statistics of a Monte Carlo study (Table 4) and every run's metrics."""
@@ -1408,6 +1818,8 @@ class MonteCarloResult:
     wall_s: float
     per_run: list[dict[str, Any]]
     vehicles: list[Vehicle]
+    backend: str = "processes"
+    dask_address: str | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The ``montecarlo --json`` object."""
@@ -1427,8 +1839,11 @@ class MonteCarloResult:
             "theta_max_deg": _stats([r["theta_max_deg"] for r in self.per_run])["max"],
             "not_converged": [i for i, c in enumerate(conv) if not c],
             "workers": self.workers,
+            "backend": self.backend,
             "wall_s": round(self.wall_s, 3),
         }
+        if self.backend == "dask":
+            out["dask_address"] = self.dask_address
         cleaned: dict[str, Any] = _json_clean(out)
         return cleaned
 
@@ -1447,7 +1862,7 @@ def _progress_bar(done: int, total: int, t0: float) -> None:
 def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 3,
                 controller: str = "regulator", options: SimOptions | None = None, *,
                 design: Any = None, workers: int | None = None, spread: float = 0.2,
-                progress: bool | None = None) -> MonteCarloResult:
+                progress: bool | None = None, dask: str | None = None) -> MonteCarloResult:
     """``runs`` C-core runs with perturbed vehicle parameters (paper, Table 4).
 
     The controller is designed once for the nominal vehicle; each run's plant
@@ -1456,10 +1871,20 @@ def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 
     (default: all cores). ``progress``: a bar on stderr (default: when stderr
     is a terminal).
 
+    ``dask``: the address of a dask.distributed scheduler (e.g.
+    ``tcp://127.0.0.1:8786``). The same chunks of runs are then submitted to
+    that cluster instead (``workers`` is ignored; the result's ``workers`` is
+    the cluster's worker count). Each worker compiles the C core from the
+    controller's sources, so the results equal the local ones for the same
+    seed.
+
     Raises
     ------
     ConfigError
-        Bad ``runs``, ``workers`` or ``spread``.
+        Bad ``runs``, ``workers``, ``spread`` or ``dask`` address.
+    SimulationError
+        dask not installed, the scheduler unreachable (after
+        :data:`DASK_TIMEOUT_S`), or a run failed.
     """
     if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
         raise ConfigError("runs", f"must be an integer >= 1, got {runs!r}")
@@ -1468,24 +1893,37 @@ def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 
         raise ConfigError("workers", f"must be an integer >= 1, got {workers!r}")
     if not (isinstance(spread, int | float) and 0.0 <= spread < 1.0):
         raise ConfigError("spread", f"must be in [0, 1), got {spread!r}")
+    address = check_dask_address(dask) if dask is not None else None
     o = options or SimOptions()
     o = dataclasses.replace(o, log_dt=None)
     sb = _resolve(seabed)
     t0 = time.perf_counter()
     setup = make_controller(controller, cfg, design, need_c=True)
-    lib = str(build_core(setup.regulator_files))
+    # with dask the workers compile the core themselves (they may be elsewhere)
+    lib = str(build_core(setup.regulator_files)) if address is None else ""
     vehicles = perturbed_vehicles(cfg.vehicle, runs, seed, spread)
     seeds = np.random.SeedSequence(seed).generate_state(runs)
     specs = [build_spec(cfg, sb, controller,
                         dataclasses.replace(o, vehicle=v, seed=int(seeds[i])), setup.params)
              for i, v in enumerate(vehicles)]
     tol = o.converge_tol if o.converge_tol is not None else 0.5 * cfg.mission.h_d
-    n_workers = min(workers or os.cpu_count() or 1, runs)
     show = sys.stderr.isatty() if progress is None else progress
     results: dict[int, dict[str, Any]] = {}
-    chunk = max(1, min(5, runs // (4 * n_workers) or 1))
-    tasks = [(lib, [(i, specs[i]) for i in range(a, min(a + chunk, runs))], tol)
-             for a in range(0, runs, chunk)]
+
+    def make_tasks(head: tuple[Any, ...], n_workers: int) -> list[tuple[Any, ...]]:
+        chunk = max(1, min(5, runs // (4 * n_workers) or 1))
+        return [(*head, [(i, specs[i]) for i in range(a, min(a + chunk, runs))], tol)
+                for a in range(0, runs, chunk)]
+
+    if address is not None:
+        head = (setup.regulator_files, _core_sha())
+        results, n_workers = _run_dask(address, lambda n: make_tasks(head, n), runs, show, t0)
+        per_run = [results[i] for i in range(runs)]
+        return MonteCarloResult(runs, seed, controller, sb.name, spread, n_workers,
+                                time.perf_counter() - t0, per_run, vehicles,
+                                backend="dask", dask_address=address)
+    n_workers = min(workers or os.cpu_count() or 1, runs)
+    tasks = make_tasks((lib,), n_workers)
     if n_workers == 1:
         for task in tasks:
             for i, m in _mc_worker(task):

@@ -815,6 +815,19 @@ void bf_get_state(const bf_controller *c, bf_real *eta, size_t n)
     }
 }
 
+bf_real bf_seabed_estimate(const bf_controller *c)
+{
+    bf_real fe = BF_R(0.0);
+    size_t i;
+    if (c == NULL) {
+        return BF_R(0.0);
+    }
+    for (i = 0; i < BF_N_XI; ++i) {
+        fe = fe + bf_F[i] * c->eta2[i];
+    }
+    return fe + c->z_ref;
+}
+
 const char *bf_version(void)
 {
     return bf_version_string;

@@ -89,6 +89,11 @@ int bf_step(bf_controller *c, bf_real depth, bf_real altitude,
    eta_z (m, depth + h_d), eta_w (m/s), eta_theta (rad), xi_0 .. xi_2N (m). */
 void bf_get_state(const bf_controller *c, bf_real *eta, size_t n);
 
+/* The seabed observer's output F eta2 as an absolute seabed depth (m, positive
+   down): the exo-system's estimate of the seabed below the vehicle (Fig. 3 of
+   the paper). 0 for a NULL controller. */
+bf_real bf_seabed_estimate(const bf_controller *c);
+
 /* "bottomfollow <version> <design name> <sha256 prefix>". */
 const char *bf_version(void);
 

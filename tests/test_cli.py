@@ -58,6 +58,12 @@ BAD_CONFIGS = [
     ("L2 wrong shape", _with(BASE, "exo", "N", "2"), "gains.L2"),
     ("bad TOML", BASE + "\n[[[\n", "config"),
     ("NaN value", _with(BASE, "mission", "V_d", "nan"), "mission.V_d"),
+    ("L2_poles wrong count", _with(BASE, "gains", "L2_poles", "[-1.0, -2.0]"), "gains.L2_poles"),
+    ("L2_poles unstable", _with(BASE, "gains", "L2_poles", "[-1.0, 0.5, -2.0]"),
+     "gains.L2_poles"),
+    ("L2_poles repeated", _with(BASE, "gains", "L2_poles", "[-1.0, -1.0, -2.0]"),
+     "gains.L2_poles"),
+    ("L2_poles not a list", _with(BASE, "gains", "L2_poles", "-1.0"), "gains.L2_poles"),
 ]
 
 

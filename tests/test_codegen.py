@@ -70,7 +70,7 @@ from designer.reference import (
     f_p_jacobian,
     params_digest,
 )
-from designer.seabed import portsmouth_transect
+from designer.seabed import monterey_flank_transect, portsmouth_transect
 
 ROOT = Path(__file__).resolve().parents[1]
 TOL_DOUBLE = 1e-12
@@ -265,7 +265,7 @@ def test_compiles_warning_free_and_links_only_libm(cc: str, paper: Design, n2: D
     path = ch.compiler(cc)
     if path is None:
         pytest.skip(f"{cc} not installed (CI installs it: apt-get install -y {cc})")
-    api = {"bf_init", "bf_step", "bf_get_state", "bf_version"}
+    api = {"bf_init", "bf_step", "bf_get_state", "bf_seabed_estimate", "bf_version"}
     for design in (paper, n2):
         src = ch.write_sources(render_controller(design), tmp_path / design.cfg.name)
         for real in REALS:
@@ -701,6 +701,22 @@ def test_closed_loop_portsmouth(paper: Design, builds: Builds) -> None:
     res = _closed_loop_checks(paper, builds, seabed, float(sb.depth_at(0.0)) - 9.0, 100.0,
                               t_traj=100.0)
     print("closed loop, Portsmouth:", res)
+
+
+def test_closed_loop_placed_seabed_observer(builds: Builds) -> None:
+    """``examples/real_seabed.toml`` on the Monterey flank, 100 s: its placed seabed
+    observer has gains of order 1e3 (``(pole / Omega_1)^2``), the float build
+    must still follow the double reference step by step."""
+    design = run_design(load_config(ROOT / "examples" / "real_seabed.toml"))
+    assert float(np.max(np.abs(design.gains.L2))) > 1e3
+    sb = monterey_flank_transect()
+
+    def seabed(x: float) -> float:
+        return float(sb.depth_at(x))
+
+    res = _closed_loop_checks(design, builds, seabed, float(sb.depth_at(0.0)) - 9.0, 100.0,
+                              t_traj=100.0)
+    print("closed loop, placed L2, Monterey flank:", res)
 
 
 # ------------------------------------------------------------------ N = 2
