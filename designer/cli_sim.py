@@ -34,7 +34,10 @@ from designer.simulate import (
 from designer.sixdof import SixDofParams
 
 SEABED_HELP = ("'sinusoid' (the paper's 48 + 5 sin(0.2 x + pi/4)), 'portsmouth', 'bering', "
-               "'monterey' (shipped transects) or a CSV file with columns x_m,depth_m")
+               "'monterey', 'monterey_flank' (shipped transects), a CSV file with columns "
+               "x_m,depth_m, or GRID.npz:X0,Y0:X1,Y1 (a 1 m bilinear cut of a grid between "
+               "two points in grid-local metres; a bare name is looked up in the shipped "
+               "bathymetry folder)")
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:

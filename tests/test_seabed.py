@@ -416,6 +416,25 @@ def test_resolve_seabed(tmp_path: Path) -> None:
     assert resolve_seabed("portsmouth").name == "portsmouth"
     assert resolve_seabed("bering").name == "bering"
     assert resolve_seabed("monterey").name == "monterey"
+    assert resolve_seabed("monterey_flank").name == "monterey_flank"
+
+
+def test_resolve_grid_cut() -> None:
+    """``GRID.npz:X0,Y0:X1,Y1``: the named flank transect, by coordinates."""
+    _bathy()
+    cut = resolve_seabed("monterey_canyon_grid.npz:1536,366:873,813")
+    flank = resolve_seabed("monterey_flank")
+    np.testing.assert_array_equal(cut.depth, flank.depth)
+    assert cut.spacing == 1.0
+    full = str(sb.bathymetry_dir() / "monterey_canyon_grid.npz") + ":1536,366:873,813"
+    np.testing.assert_array_equal(resolve_seabed(full).depth, flank.depth)
+    for bad, why in (("monterey_canyon_grid.npz:1,2", "expected GRID.npz"),
+                     ("monterey_canyon_grid.npz:a,b:1,2", "not two numbers"),
+                     ("monterey_canyon_grid.npz:1,2,3:4,5", "expected GRID.npz"),
+                     ("nofile.npz:1,2:3,4", "not found"),
+                     ("monterey_canyon_grid.npz:1,2:99999,3", "leaves the grid")):
+        with pytest.raises(SeabedError, match=why):
+            resolve_seabed(bad)
 
 
 # ---------------------------------------------------------------------------
