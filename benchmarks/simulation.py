@@ -42,6 +42,18 @@ def _load() -> float:
         return float("nan")
 
 
+def _timed_runs(sim: Any, design: Any, opts: Any, setup: Any, reps: int
+                ) -> tuple[list[float], Any]:
+    """Wall times of ``reps`` 1000 s runs (after the caller's warm-up) and the last result."""
+    walls, res = [], None
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        res = sim.simulate(design.cfg, SEABED, "regulator", opts, design=design, backend="c",
+                           setup=setup)
+        walls.append(time.perf_counter() - t0)
+    return walls, res
+
+
 def run(design: Any, quick: bool = False) -> Section:
     """Both measurements for ``design`` (a :class:`designer.design.Design`)."""
     sec = Section("simulation")
@@ -65,12 +77,7 @@ def run(design: Any, quick: bool = False) -> Section:
         first = sim.simulate(cfg, SEABED, "regulator", opts, design=design, backend="c",
                              setup=setup)
         cold = time.perf_counter() - t0
-        walls = []
-        for _ in range(1 if quick else 3):
-            t0 = time.perf_counter()
-            res = sim.simulate(cfg, SEABED, "regulator", opts, design=design, backend="c",
-                               setup=setup)
-            walls.append(time.perf_counter() - t0)
+        walls, res = _timed_runs(sim, design, opts, setup, 1 if quick else 3)
         wall = statistics.median(walls)
         sec.data["single_run"] = {"first_s": cold, "walls_s": walls, "median_s": wall,
                                   "backend": res.backend, "converged": res.metrics["converged"],
@@ -94,12 +101,7 @@ def run(design: Any, quick: bool = False) -> Section:
             o6 = sim.SimOptions(t_final=T_FINAL, log_dt=None, plant=sim.Plant.SIXDOF,
                                 sixdof=SixDofParams.paper_assumptions())
             sim.simulate(cfg, SEABED, "regulator", o6, design=design, backend="c", setup=setup)
-            walls6 = []
-            for _ in range(1 if quick else 3):
-                t0 = time.perf_counter()
-                r6 = sim.simulate(cfg, SEABED, "regulator", o6, design=design, backend="c",
-                                  setup=setup)
-                walls6.append(time.perf_counter() - t0)
+            walls6, r6 = _timed_runs(sim, design, o6, setup, 1 if quick else 3)
             w6 = statistics.median(walls6)
             sec.data["single_run_6dof"] = {"walls_s": walls6, "median_s": w6,
                                            "e_ss_inf": r6.metrics["e_ss_inf"]}

@@ -44,7 +44,8 @@ from designer.seabed import (
     random_transects,
     sinusoid,
 )
-from designer.simulate import SimOptions, SimResult, monte_carlo, simulate
+from designer.simulate import Plant, SimOptions, SimResult, monte_carlo, simulate
+from designer.sixdof import SixDofParams
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -268,6 +269,43 @@ def table4(mcs: dict[str, dict[str, dict[str, Any]]], runs: int, seed: int
     return {"runs": runs, "seed": seed, "results": mcs, "paper": PAPER_T4}, "\n".join(md)
 
 
+def table_6dof(cases: dict[str, tuple[Config, Design, Seabed]]) -> tuple[dict[str, Any], str]:
+    """The paper's Section 5 claim: the 6-DOF plant changes the result "almost negligibly"."""
+    plants = {"vertical": SimOptions(t_final=T_FINAL, log_dt=0.1),
+              "6dof-paper": SimOptions(t_final=T_FINAL, log_dt=0.1, plant=Plant.SIXDOF,
+                                       sixdof=SixDofParams.paper_assumptions()),
+              "6dof (REMUS 100)": SimOptions(t_final=T_FINAL, log_dt=0.1, plant=Plant.SIXDOF)}
+    data: dict[str, Any] = {}
+    md = ["## Section 5 check: 6-DOF plant against the vertical plane", "",
+          "Regulator, nominal, window [600, 1000] s. `6dof-paper` is the REMUS 100 set "
+          "with the paper's inner-loop assumptions (pure pitch moment from the stern "
+          "planes, 30x fin area, 0.1 s propeller lag; README, \"6-DOF plant\"); "
+          "`6dof (REMUS 100)` is the set as published. dz = max |z_6dof - z_vertical| "
+          "over the window, at the same times.", "",
+          "| case | plant | e_inf (m) | e_2 | dz (m) | peak pitch (deg) | converged |",
+          "|---|---|---|---|---|---|---|"]
+    for name, (cfg, d, sb) in cases.items():
+        runs = {k: simulate(cfg, sb, "regulator", o, design=d, backend="c")
+                for k, o in plants.items()}
+        ref = runs["vertical"].log
+        win = ref["t"] >= 600.0
+        data[name] = {}
+        for k, r in runs.items():
+            m = r.metrics
+            dz = (float(np.max(np.abs(r.log["z"][win] - ref["z"][win])))
+                  if len(r.log["z"]) == len(ref["z"]) else float("nan"))
+            data[name][k] = {"e_ss_inf": m["e_ss_inf"], "e_ss_2": m["e_ss_2"], "dz_m": dz,
+                             "theta_max_deg": m["theta_max_deg"], "converged": m["converged"]}
+            md.append(f"| {name} | {k} | {_f(m['e_ss_inf'])} | {_f(m['e_ss_2'])} | "
+                      f"{'-' if k == 'vertical' else _f(dz)} | {_f(m['theta_max_deg'], 1)} | "
+                      f"{m['converged']} |")
+    md += ["", "With the paper's inner-loop assumptions the 6-DOF result is close to the "
+           "vertical-plane one on the real seabeds, as the paper says; on the 45-degree "
+           "sinusoid it is several times larger. The published REMUS 100 cannot fly the "
+           "mission at 0.5 m/s: its stern planes hold only about 2.4 deg of pitch there."]
+    return data, "\n".join(md)
+
+
 # ----------------------------------------------------------------- figures
 
 
@@ -481,6 +519,13 @@ def paper_files(runs: int = 100, seed: int = 3,
                                            progress=False).to_json()
     t4, md4 = table4(mcs, runs, seed)
 
+    say("6-DOF check")
+    t6, md6 = table_6dof({
+        "sinusoid": (cfg_s, d_s, sb_sin),
+        "bering, real_seabed": (cfgs["placed"], ds["placed"], real["bering"]),
+        "monterey_flank, real_seabed": (cfgs["placed"], ds["placed"],
+                                        real["monterey_flank"])})
+
     say("figures")
     flank = real["monterey_flank"]
     png2, info2, cap2 = fig2(cfg_s, d_s, sb_sin)
@@ -512,7 +557,7 @@ def paper_files(runs: int = 100, seed: int = 3,
         "poles placed at about -1 1/s the regulator beats the simple controller and the "
         "PID altitude hold on Bering, on the Monterey flank and on most Monterey cuts "
         "(Tables 3, 3b, 4), but not on the Portsmouth sand waves.", "",
-        md2, "", md3, "", md3b, "", md4, "",
+        md2, "", md3, "", md3b, "", md4, "", md6, "",
         "## Fig. 2: trajectories on the sinusoid", "",
         "![Fig. 2](fig2_sinusoid_trajectories.png)", "", cap2 +
         " Agreement: as in the paper's Fig. 2, every trajectory converges to the target "
@@ -538,7 +583,7 @@ def paper_files(runs: int = 100, seed: int = 3,
     ])
     files["report.md"] = report
     files["tables.json"] = json.dumps({
-        "table2": t2, "table3": t3, "table3b": t3b, "table4": t4,
+        "table2": t2, "table3": t3, "table3b": t3b, "table4": t4, "table_6dof": t6,
         "fig2": info2, "fig3": info3,
         "wall_s": round(wall, 2)}, indent=2, default=float) + "\n"
     say("done")

@@ -19,7 +19,8 @@ def test_paper_command(tmp_path: Path) -> None:
     for name in FIGS:
         assert (out / name).read_bytes().startswith(b"\x89PNG"), name
     report = (out / "report.md").read_text(encoding="utf-8")
-    for section in ("Table 2", "Table 3", "Table 4", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 5"):
+    for section in ("Table 2", "Table 3", "Table 3b", "Table 4", "6-DOF plant", "Fig. 2",
+                    "Fig. 3", "Fig. 4", "Fig. 5"):
         assert section in report, section
     for name in FIGS:
         assert name in report
@@ -28,3 +29,9 @@ def test_paper_command(tmp_path: Path) -> None:
     assert reg["e_ss_inf"] <= 0.08
     assert tables["table4"]["runs"] == 5
     assert "| sinusoid | regulator |" in report
+    # real seabeds: the placed seabed observer is the best controller on Bering
+    bering = tables["table3"]["bering"]
+    assert min(bering, key=lambda k: bering[k]["e_ss_inf"]) == "regulator (L2 placed)"
+    six = tables["table_6dof"]["bering, real_seabed"]
+    assert six["6dof-paper"]["converged"]
+    assert abs(six["6dof-paper"]["e_ss_inf"] - six["vertical"]["e_ss_inf"]) < 0.01
