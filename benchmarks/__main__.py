@@ -94,8 +94,8 @@ def design_section(Ns: tuple[int, ...], designs: dict[int, Any]) -> Section:
 
 def c_sections(designs: dict[int, Any], quick: bool, work_root: Path) -> list[Section]:
     """The C-step benchmark for each design."""
-    from codegen.render import render_controller
-    from designer.reference import controller_params
+    from bottomfollow.designer.controller.emit import render_controller
+    from bottomfollow.designer.controller.params import controller_params
 
     settings = c_step.Settings.quick() if quick else c_step.Settings()
     compilers = [c for c in c_step.available_compilers() if not quick or c == "gcc"]

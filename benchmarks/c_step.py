@@ -42,7 +42,7 @@ import numpy as np
 
 from benchmarks import casadi_step
 from benchmarks.common import CommandError, Section, run, verdict
-from designer.reference import ReferenceController
+from bottomfollow.designer.controller.reference import ReferenceController
 
 DRIVER = Path(__file__).resolve().parent / "bench_driver.c"
 #: Outputs of the CasADi step and of the double C build must match the reference this well.

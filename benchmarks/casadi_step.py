@@ -21,8 +21,7 @@ The Function maps ``(state, meas) -> (state_next, out)`` with
 
 * ``state = [eta1 (3), eta2 (2N+1), z_ref, q_prev, z_s_hold, depth_last,
   alt_age_steps, z_hold, reject_count, outage_active]`` (the members of
-  ``struct bf_controller`` except ``alt_age_s``, which is
-  ``alt_age_steps * dt``; counters held as reals),
+  ``struct bf_controller``; counters held as reals),
 * ``meas = [depth, altitude, altitude_fresh]``,
 * ``out = [u_ref, q_ref]``.
 
@@ -39,7 +38,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from designer.reference import ReferenceController
+from bottomfollow.designer.controller.reference import ReferenceController
 
 #: Name of the generated step function (and of the file stem).
 FUNCTION_NAME = "bf_casadi_step"
@@ -144,7 +143,7 @@ def build_step_function(params: dict[str, Any]) -> ca.Function:
     dt = float(p["dt"])
     h_d = float(p["h_d"])
     V_d = float(p["V_d"])
-    c_w, c_ww, c_q = float(p["c_w"]), float(p["c_ww"]), float(p["c_q"])
+    _, c_w, c_ww, c_q = (float(v) for v in p["fp_p"])
     state_max = float(p["state_max"])
     state = ca.SX.sym("state", state_size(p))
     meas = ca.SX.sym("meas", 3)

@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 
 from benchmarks.common import Section, fmt_s
-from designer import regulator
-from designer.config import CollocationMethod, Config, default_config
-from designer.design import measure_residuals
-from designer.model import build_model
+from bottomfollow.designer import regulator
+from bottomfollow.designer.config import CollocationMethod, Config, default_config
+from bottomfollow.designer.design import measure_residuals
+from bottomfollow.designer.model import build_model
 
 ORBIT_POINTS = tuple(range(10, 31))
 CHEB_POINTS = tuple(range(9, 22))

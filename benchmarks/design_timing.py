@@ -16,8 +16,8 @@ import sys
 from pathlib import Path
 from typing import cast
 
-from designer.config import Config, Exo, GainMode, default_config
-from designer.design import Design, run_design
+from bottomfollow.designer.config import Config, Exo, GainMode, default_config
+from bottomfollow.designer.design import Design, run_design
 
 TARGET_S = {1: 2.0, 2: 30.0, 3: 300.0}
 STAGES = ("model", "gains", "collocation", "residuals", "stability")

@@ -96,7 +96,7 @@ def run(design: Any, quick: bool = False) -> Section:
     # the same run on the 6-DOF plant (paper's autopilot assumptions)
     if hasattr(sim, "Plant"):
         try:
-            from designer.sixdof import SixDofParams
+            from bottomfollow.designer.sim.sixdof import SixDofParams
 
             o6 = sim.SimOptions(t_final=T_FINAL, log_dt=None, plant=sim.Plant.SIXDOF,
                                 sixdof=SixDofParams.paper_assumptions())

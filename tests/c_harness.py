@@ -138,7 +138,7 @@ class CController:
             _fields_ = [
                 ("eta1", self.ctype * 3), ("eta2", self.ctype * n_xi),
                 ("z_ref", self.ctype), ("q_prev", self.ctype), ("z_s_hold", self.ctype),
-                ("depth_last", self.ctype), ("alt_age_s", self.ctype), ("z_hold", self.ctype),
+                ("depth_last", self.ctype), ("z_hold", self.ctype),
                 ("alt_age_steps", ctypes.c_uint32), ("reject_count", ctypes.c_uint32),
                 ("outage_active", ctypes.c_uint32),
             ]
@@ -177,7 +177,7 @@ class CController:
         s = self.struct
         return {
             "eta1": list(s.eta1), "eta2": list(s.eta2), "z_ref": s.z_ref, "q_prev": s.q_prev,
-            "z_s_hold": s.z_s_hold, "depth_last": s.depth_last, "alt_age_s": s.alt_age_s,
+            "z_s_hold": s.z_s_hold, "depth_last": s.depth_last,
             "z_hold": s.z_hold, "alt_age_steps": int(s.alt_age_steps),
             "reject_count": int(s.reject_count), "outage_active": int(s.outage_active),
         }

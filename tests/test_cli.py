@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from designer.cli import main
+from bottomfollow.designer.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -123,7 +123,7 @@ def test_design_writes_outputs(tmp_path: Path) -> None:
 
 def test_console_script_help_and_progress(tmp_path: Path) -> None:
     """The installed console script: --help exits 0; -v shows progress per stage."""
-    exe = [sys.executable, "-m", "designer.cli"]
+    exe = [sys.executable, "-m", "bottomfollow"]
     r = subprocess.run([*exe, "design", "--help"], capture_output=True, text=True, check=False)
     assert r.returncode == 0 and "--out" in r.stdout
     r = subprocess.run([*exe, "design", str(ROOT / "examples" / "paper_sinusoid.toml"),

@@ -51,26 +51,21 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import c_harness as ch
 import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.render import OUTPUTS, render_controller, render_params, write_controller
-from designer import regulator
-from designer.config import Exo, GainMode, default_config, load_config
-from designer.design import Design, run_design
-from designer.reference import (
-    FLAGS,
-    ReferenceController,
-    ReferenceTable,
-    canonical_json,
-    controller_params,
-    f_p,
-    f_p_jacobian,
-    params_digest,
-)
-from designer.seabed import monterey_flank_transect, portsmouth_transect
+import c_harness as ch
+from bottomfollow.codegen.render import OUTPUTS, render_params
+from bottomfollow.designer import regulator
+from bottomfollow.designer.config import Exo, GainMode, default_config, load_config
+from bottomfollow.designer.controller.emit import render_controller, write_controller
+from bottomfollow.designer.controller.flags import FLAGS
+from bottomfollow.designer.controller.observer import fp_jac
+from bottomfollow.designer.controller.params import canonical_json, controller_params, params_digest
+from bottomfollow.designer.controller.reference import ReferenceController, ReferenceTable
+from bottomfollow.designer.design import Design, run_design
+from bottomfollow.designer.seabed import monterey_flank_transect, portsmouth_transect
 
 ROOT = Path(__file__).resolve().parents[1]
 TOL_DOUBLE = 1e-12
@@ -205,7 +200,7 @@ def test_generated_c_follows_the_rules(paper: Design, n2: Design) -> None:
                          r"int altitude_fresh, bf_real \*u_ref, bf_real \*q_ref\);", h)
         assert f"#define BF_N_HARMONICS {design.cfg.exo.N}" in h
         for name, bit in FLAGS.items():
-            assert re.search(rf"#define BF_FLAG_{name} 0x{bit:04X}\b", h)
+            assert re.search(rf"#define BF_FLAG_{name} 0x{bit:04X}u\b", h)
         # every floating literal is wrapped in BF_R() (float builds need it)
         for text in (h, c):
             code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
@@ -249,8 +244,9 @@ def test_fp_and_jacobian_match_casadi(paper: Design) -> None:
         q = float(rng.uniform(-0.6, 0.6))
         f_ref = np.array(paper.model.f_p(x, q)).ravel()
         J_ref = np.array(jac(x, q))
-        assert _rel(np.array(f_p(p, x, q)), f_ref) <= 1e-12
-        assert _rel(np.array(f_p_jacobian(p, x, q)), J_ref) <= 1e-12
+        f, jac_flat = fp_jac(x, q, p["fp_p"])
+        assert _rel(np.array(f), f_ref) <= 1e-12
+        assert _rel(np.array(jac_flat).reshape(3, 3), J_ref) <= 1e-12
 
 
 # ------------------------------------------------------------- compilation
@@ -501,7 +497,7 @@ def _compare_sequence(design: Design, builds: Builds, n: int, seed: int, jump: f
     seen = 0
     for real in REALS:
         seen |= int(np.bitwise_or.reduce(ref[real][0][:, 2].astype(int)))
-    expected = set(FLAGS) - {"REINIT", "BAD_ARGUMENT"} - exclude
+    expected = set(FLAGS) - {"REINIT", "BAD_ARGUMENT", "OUTPUT_GUARD"} - exclude
     assert {n for n in expected if seen & FLAGS[n]} == expected, hex(seen)
     errs: dict[str, float] = {}
     for cc in compilers:

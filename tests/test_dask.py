@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from designer import simulate as S
-from designer.cli import main
-from designer.config import ConfigError, default_config
+from bottomfollow.designer import sim as S
+from bottomfollow.designer.cli import main
+from bottomfollow.designer.config import ConfigError, default_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CFG = default_config()
@@ -55,7 +55,7 @@ def cluster(worker_cache: Path) -> Iterator[Any]:
 
 @pytest.fixture(scope="module")
 def design() -> Any:
-    from designer.design import run_design
+    from bottomfollow.designer.design import run_design
 
     return run_design(CFG)
 
@@ -67,7 +67,7 @@ def _free_port() -> int:
 
 
 def _cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "designer.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "bottomfollow", *args], capture_output=True,
                           text=True, check=False, cwd=ROOT, env=ENV, timeout=timeout)
 
 

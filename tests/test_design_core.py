@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from designer import regulator
-from designer.config import (
+from bottomfollow.designer import regulator
+from bottomfollow.designer.config import (
     CollocationMethod,
     Config,
     Exo,
@@ -18,10 +18,10 @@ from designer.config import (
     default_config,
     load_config,
 )
-from designer.design import run_design
-from designer.gains import design_gains
-from designer.model import build_model
-from designer.stability import closed_loop, critical_bandwidth
+from bottomfollow.designer.design import run_design
+from bottomfollow.designer.design.gains import design_gains
+from bottomfollow.designer.design.stability import closed_loop, critical_bandwidth
+from bottomfollow.designer.model import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -295,7 +295,7 @@ def test_regulator_blocks_structure(default_design) -> None:  # type: ignore[no-
 
 
 def test_given_gain_not_hurwitz_is_config_error() -> None:
-    from designer.config import ConfigError
+    from bottomfollow.designer.config import ConfigError
 
     cfg = dataclasses.replace(default_config(),
                               gains=dataclasses.replace(default_config().gains, K=(1.0, 1.0, 1.0)))

@@ -3,9 +3,7 @@
 On a mismatch the test prints a unified diff. To update the committed files
 after a deliberate change of the templates or the design, run::
 
-    python -m codegen.update_generated
-
-(or ``BF_UPDATE_GOLDEN=1 python -m pytest tests/test_golden.py``).
+    BF_UPDATE_GOLDEN=1 python -m pytest tests/test_golden.py
 """
 
 from __future__ import annotations
@@ -16,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from codegen.render import render_controller
-from designer.config import default_config
-from designer.design import run_design
+from bottomfollow.designer.config import default_config
+from bottomfollow.designer.controller.emit import render_controller
+from bottomfollow.designer.design import run_design
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
@@ -31,9 +29,8 @@ def fresh() -> dict[str, str]:
 
 def test_generated_is_up_to_date(fresh: dict[str, str]) -> None:
     if os.environ.get("BF_UPDATE_GOLDEN"):
-        from codegen.update_generated import write_generated
-
-        write_generated()
+        for name, text in fresh.items():
+            (GENERATED / name).write_text(text, encoding="utf-8")
     diffs = []
     for name, text in sorted(fresh.items()):
         path = GENERATED / name
@@ -44,7 +41,7 @@ def test_generated_is_up_to_date(fresh: dict[str, str]) -> None:
                 fromfile=f"generated/{name} (committed)", tofile=f"generated/{name} (fresh)",
                 n=2))[:20000])
     assert not diffs, (
-        "generated/ is out of date; run `python -m codegen.update_generated`\n" + "\n".join(diffs)
+        "generated/ is out of date; run `BF_UPDATE_GOLDEN=1 python -m pytest tests/test_golden.py`\n" + "\n".join(diffs)
     )
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from designer.cli import main
+from bottomfollow.designer.cli import main
 
 FIGS = ("fig2_sinusoid_trajectories.png", "fig3_fourier_seabed.png",
         "fig4_real_trajectory.png", "fig5_time_evolution.png")

@@ -13,18 +13,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from designer.config import ConfigError, load_config
-from designer.design import run_design
-from designer.gains import placed_L2
-from designer.model import build_model
-from designer.seabed import (
+from bottomfollow.designer.config import ConfigError, load_config
+from bottomfollow.designer.design import run_design
+from bottomfollow.designer.design.gains import placed_L2
+from bottomfollow.designer.model import build_model
+from bottomfollow.designer.seabed import (
     bathymetry_dir,
     bering_transect,
     load_grid,
     monterey_flank_transect,
     random_transects,
 )
-from designer.simulate import SimOptions, make_controller, simulate
+from bottomfollow.designer.sim import SimOptions, make_controller, simulate
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -19,11 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from designer.config import default_config, load_config
-from designer.design import run_design
-from designer.reference import FLAGS, ReferenceController, controller_params
-from designer.seabed import bering_transect, monterey_canyon_transect
-from designer.simulate import Scenario, SimOptions, monte_carlo, simulate
+from bottomfollow.designer.config import default_config, load_config
+from bottomfollow.designer.controller.flags import FLAGS
+from bottomfollow.designer.controller.params import controller_params
+from bottomfollow.designer.controller.reference import ReferenceController
+from bottomfollow.designer.design import run_design
+from bottomfollow.designer.seabed import bering_transect, monterey_canyon_transect
+from bottomfollow.designer.sim import Scenario, SimOptions, monte_carlo, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 FUZZ = ROOT / "tests" / "fuzz"

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from designer import seabed as sb
-from designer.seabed import (
+from bottomfollow.designer import seabed as sb
+from bottomfollow.designer.seabed import (
     Grid,
     Seabed,
     SeabedError,

@@ -7,22 +7,29 @@ import dataclasses
 import importlib.util
 import json
 import math
+import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from designer import cli_sim
-from designer import simulate as S
-from designer.config import ConfigError, default_config
-from designer.controllers import PIDController, SimpleController, pid_params, simple_params
-from designer.seabed import SeabedError, load_csv
+from bottomfollow.designer import sim as S
+from bottomfollow.designer.cli import sim as cli_sim
+from bottomfollow.designer.config import ConfigError, default_config
+from bottomfollow.designer.controller.baselines import (
+    PIDController,
+    SimpleController,
+    pid_params,
+    simple_params,
+)
+from bottomfollow.designer.seabed import SeabedError, load_csv
+from bottomfollow.designer.sim import metrics, plants, runspec
 
 CFG = default_config()
-HAVE_CC = S.shutil.which("cc") is not None or S.shutil.which("gcc") is not None
-HAVE_REGULATOR = (importlib.util.find_spec("codegen.render") is not None
-                  and importlib.util.find_spec("designer.reference") is not None)
+HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
+HAVE_REGULATOR = (importlib.util.find_spec("bottomfollow.codegen.render") is not None
+                  and importlib.util.find_spec("bottomfollow.designer.controller.reference") is not None)
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
 
 
@@ -46,7 +53,7 @@ def ramp(tmp_path_factory: pytest.TempPathFactory) -> Any:
 
 @pytest.fixture(scope="module")
 def design() -> Any:
-    from designer.design import run_design
+    from bottomfollow.designer.design import run_design
 
     return run_design(CFG)
 
@@ -144,7 +151,7 @@ def test_diverged_metrics_are_not_finite(ramp: Any) -> None:
     Mv[S.M["diverged"]] = 1.0
     m = S.finish_metrics(Mv, spec, 2.5)
     assert math.isnan(m["e_ss_inf"]) and m["converged"] is False
-    assert S._json_clean(m)["e_ss_inf"] is None  # strict JSON
+    assert metrics._json_clean(m)["e_ss_inf"] is None  # strict JSON
 
 
 # --------------------------------------------------------- C vs Python
@@ -195,15 +202,15 @@ def test_python_baselines_match_their_parameter_vectors() -> None:
 
 def test_measurement_faults_are_seeded_and_bounded() -> None:
     scn = S.Scenario(noise_depth=0.05, noise_altitude=0.1, dropout_prob=0.2, outlier_prob=0.0)
-    nd, na = S._measurement_arrays(scn, np.random.default_rng(1), 10000, 10)
-    nd2, na2 = S._measurement_arrays(scn, np.random.default_rng(1), 10000, 10)
+    nd, na = runspec._measurement_arrays(scn, np.random.default_rng(1), 10000, 10)
+    nd2, na2 = runspec._measurement_arrays(scn, np.random.default_rng(1), 10000, 10)
     assert np.array_equal(nd, nd2) and np.array_equal(na, na2, equal_nan=True)
     assert np.max(np.abs(nd)) <= 0.05 and np.nanmax(np.abs(na)) <= 0.1
     assert 0.15 < np.mean(np.isnan(na)) < 0.25
-    d = S._dist_signals(S.Scenario(b_u=0.01, b_q=0.02), np.random.default_rng(0))
+    d = runspec._dist_signals(S.Scenario(b_u=0.01, b_q=0.02), np.random.default_rng(0))
     t = np.linspace(0, 500, 5001)
     for i, bound in ((0, 0.01), (1, 0.02)):
-        vals = [S._dist_eval(d[i], float(tt)) for tt in t]
+        vals = [plants._dist_eval(d[i], float(tt)) for tt in t]
         assert max(abs(v) for v in vals) <= bound + 1e-15
 
 
@@ -298,7 +305,7 @@ def test_cmd_errors(tmp_path: Path) -> None:
 
 
 def test_cli_exit_codes(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    from designer.cli import main
+    from bottomfollow.designer.cli import main
 
     assert main(["simulate", "--seabed", "sinusoid", "--controller", "nope"]) == 2
     bad = tmp_path / "bad.csv"

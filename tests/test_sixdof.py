@@ -6,20 +6,21 @@ import argparse
 import dataclasses
 import json
 import math
+import shutil
 from typing import Any
 
 import numpy as np
 import pytest
 
-from designer import cli_sim
-from designer import simulate as S
-from designer import sixdof as X
-from designer.config import default_config, load_config
-from designer.seabed import bering_transect
+from bottomfollow.designer import sim as S
+from bottomfollow.designer.cli import sim as cli_sim
+from bottomfollow.designer.config import ConfigError, default_config, load_config
+from bottomfollow.designer.seabed import bering_transect
+from bottomfollow.designer.sim import sixdof as X
 
 CFG = default_config()
 SIN_CFG = load_config("examples/paper_sinusoid.toml")
-HAVE_CC = S.shutil.which("cc") is not None or S.shutil.which("gcc") is not None
+HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
 PAPER = X.SixDofParams.paper_assumptions()
 
@@ -124,7 +125,7 @@ def test_python_backend_refuses_and_auto_picks_c() -> None:
         r = S.simulate(CFG, bering_transect(), "simple", opts, backend="auto")
         assert r.backend == "c" and r.plant == "sixdof" and r.to_json()["plant"] == "sixdof"
     assert S.Plant.parse("6dof") is S.Plant.SIXDOF
-    with pytest.raises(S.ConfigError, match="plant"):
+    with pytest.raises(ConfigError, match="plant"):
         S.Plant.parse("4dof")
 
 
@@ -133,7 +134,7 @@ def test_python_backend_refuses_and_auto_picks_c() -> None:
 
 @pytest.fixture(scope="module")
 def setups() -> dict[str, Any]:
-    from designer.design import run_design
+    from bottomfollow.designer.design import run_design
 
     return {"real": S.make_controller("regulator", CFG, run_design(CFG)),
             "sin": S.make_controller("regulator", SIN_CFG, run_design(SIN_CFG))}

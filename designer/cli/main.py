@@ -1,0 +1,132 @@
+"""The ``bottomfollow`` command line (``../shared/docs/interfaces.md``).
+
+Exit codes: 0 success, 2 bad usage or invalid input (one line naming the
+field, no traceback), 1 a failed computation. Output folders are written to
+a temporary sibling and renamed into place, so a failure leaves nothing
+half-written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from bottomfollow.designer.cli import paper as paper_cmd
+from bottomfollow.designer.cli import sim as sim_cmd
+from bottomfollow.designer.cli.output import OutputDirError, check_output_dir, write_output_dir
+from bottomfollow.designer.config import CollocationMethod, Config, ConfigError, load_config
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(Exception):
+    """Bad command-line usage (exit 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> Any:  # argparse would exit 2 with usage text
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _progress(enabled: bool) -> Callable[[str], None] | None:
+    if not enabled:
+        return None
+
+    def say(msg: str) -> None:
+        print(msg, file=sys.stderr, flush=True)
+
+    return say
+
+
+def design_files(cfg: Config, progress: Callable[[str], None] | None) -> tuple[dict[str, str], Any]:
+    """Run the design and render every output file (nothing written yet)."""
+    from bottomfollow.designer.controller.emit import render_controller
+    from bottomfollow.designer.design import run_design
+
+    if cfg.method is CollocationMethod.PAPER:
+        raise ConfigError(
+            "collocation.method",
+            "'paper' (eq. 15 basis) is for comparison in the Python API; "
+            "code generation needs 'orbit' or 'chebyshev'",
+        )
+    design = run_design(cfg, progress)
+    files = dict(render_controller(design))
+    files["design.json"] = json.dumps(design.to_json(), indent=2, sort_keys=False) + "\n"
+    return files, design
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    """``bottomfollow design [CONFIG] [--out DIR]``."""
+    cfg = load_config(args.config)
+    check_output_dir(args.out, force=args.force)
+    say = _progress(sys.stderr.isatty() or args.verbose)
+    files, design = design_files(cfg, say)
+    write_output_dir(args.out, files, command="design", force=args.force)
+    j = design.to_json()
+    reg, st = j["regulator"], j["stability"]
+    print(f"bottomfollow design '{cfg.name}': N = {cfg.exo.N}, T_x = {cfg.exo.T_x:g} m, "
+          f"gains {j['gains']['source']}")
+    print(f"  K = {[round(k, 4) for k in j['gains']['K']]}")
+    print(f"  max Re eig(A_K) = {max(e[0] for e in j['eig_A_K']):.4g}, "
+          f"max Re eig(A_L) = {max(e[0] for e in j['eig_A_L']):.4g}")
+    print(f"  regulator: {reg['method']}, {reg['n_points']} points, residual at collocation "
+          f"{reg['residual_collocation']:.2e}, off-grid {reg['residual_test']:.2e} "
+          f"({reg['solver']})")
+    print(f"  autopilot bandwidth: critical {st['lambda_critical']:.4g} 1/s; small-gain "
+          f"lambda* {st['lambda_star_integral']:.4g} (integral), {st['lambda_star_bound']:.4g} "
+          "(bound)")
+    print(f"  total {j['timing_s']['total']:.2f} s; wrote {Path(args.out)}/ "
+          f"({', '.join(sorted(files))})")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    p = _Parser(prog="bottomfollow", description="Design, simulate and generate the "
+                "bottom-following output regulator of a small AUV.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    d = sub.add_parser("design", help="full design: regulator table, gains, stability, C code",
+                       description="Full design. With no CONFIG, the paper's configuration "
+                       "(Tables 1 and 2, N = 1, T_x = 100 m).")
+    d.add_argument("config", nargs="?", default=None, help="configuration TOML file")
+    d.add_argument("--out", default="build/design", help="output folder (default build/design)")
+    d.add_argument("--force", action="store_true", help="write into a folder that holds files "
+                   "bottomfollow did not write (same-named files are overwritten)")
+    d.add_argument("-v", "--verbose", action="store_true", help="progress per stage on stderr")
+    d.set_defaults(func=cmd_design)
+    for mod in (sim_cmd, paper_cmd):
+        mod.register(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit code."""
+    from bottomfollow.designer.regulator import RegulatorError
+    from bottomfollow.designer.seabed import SeabedError
+
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args))
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except (ConfigError, SeabedError, OutputDirError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except RegulatorError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+    except (RuntimeError, ArithmeticError, OSError) as exc:
+        print(f"error: computation failed: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,219 @@
+"""``bottomfollow simulate`` and ``bottomfollow montecarlo`` (``interfaces.md``).
+
+:func:`register` adds both subcommands to the lead's parser
+(:mod:`designer.cli`). Each handler returns the exit code (0). Bad input
+raises :class:`designer.config.ConfigError` or
+:class:`designer.seabed.SeabedError` (the CLI maps them to exit 2 with a
+one-line message); a run that cannot be done raises
+:class:`designer.simulate.SimulationError` (a ``RuntimeError``: exit 1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from bottomfollow.designer.config import Config, ConfigError, load_config
+from bottomfollow.designer.seabed import Seabed, resolve_seabed
+from bottomfollow.designer.sim import (
+    BACKENDS,
+    CONTROLLERS,
+    PLANTS,
+    MonteCarloResult,
+    Plant,
+    Scenario,
+    SimOptions,
+    SimResult,
+    check_dask_address,
+    monte_carlo,
+    simulate,
+)
+from bottomfollow.designer.sim.sixdof import SixDofParams
+
+SEABED_HELP = ("'sinusoid' (the paper's 48 + 5 sin(0.2 x + pi/4)), 'portsmouth', 'bering', "
+               "'monterey', 'monterey_flank' (shipped transects), a CSV file with columns "
+               "x_m,depth_m, or GRID.npz:X0,Y0:X1,Y1 (a 1 m bilinear cut of a grid between "
+               "two points in grid-local metres; a bare name is looked up in the shipped "
+               "bathymetry folder)")
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", nargs="?", default=None, help="configuration TOML file "
+                   "(default: the paper's, Tables 1 and 2, T_x = 100 m)")
+    p.add_argument("--seabed", required=True, metavar="SEABED", help=SEABED_HELP)
+    p.add_argument("--controller", default="regulator", choices=CONTROLLERS,
+                   help="regulator (default, the paper's output regulator), simple (the "
+                   "paper's simpler controller, Section 5) or pid (conventional altitude hold)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--t-final", type=float, default=1000.0, metavar="S",
+                   help="final time t_f (s, default 1000)")
+    p.add_argument("--t-ss", type=float, default=None, metavar="S",
+                   help="start of the steady-state window (s, default 0.6 t_f)")
+    p.add_argument("--z0", type=float, default=None, metavar="M",
+                   help="initial depth (m; default: the paper's 30 m where the seabed is deep "
+                   "enough, else, and for the sinusoid, the target depth z_s(0) - h_d)")
+    p.add_argument("--disturbances", action="store_true",
+                   help="add the [disturbance] noise and autopilot-disturbance bounds of the "
+                   "config, a 2 cm/s vertical current, 5 %% altimeter dropouts and 1 %% outliers")
+    p.add_argument("--plant", default="vertical", choices=PLANTS,
+                   help="vertical (default: the vertical-plane model with first-order "
+                   "autopilots, eqs. 1, 2, 18) or 6dof (the 6-DOF vehicle of designer/sixdof.py "
+                   "with its surge, pitch-rate and heading inner loops, REMUS 100 numbers; C "
+                   "back end) or 6dof-paper (the same with the paper's autopilot assumptions: "
+                   "fin authority, pure pitch moment, fast thrust; see README)")
+
+
+def register(subparsers: Any) -> None:
+    """Add ``simulate`` and ``montecarlo`` to the ``bottomfollow`` subparsers."""
+    s = subparsers.add_parser(
+        "simulate", help="closed-loop simulation of the designed controller",
+        description="Closed-loop simulation (vertical plane, first-order autopilots, plant "
+        "1 ms / control 10 ms / altimeter 100 ms). Metrics on e = z_s(x) - h_d - z over "
+        "[t_ss, t_f].")
+    _add_common(s)
+    s.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    s.add_argument("--backend", default="auto", choices=BACKENDS,
+                   help="c (compiled core), python (slow reference loop) or auto (default)")
+    s.set_defaults(func=cmd_simulate)
+    m = subparsers.add_parser(
+        "montecarlo", help="Monte Carlo runs with perturbed vehicle parameters (Table 4)",
+        description="N closed-loop runs with every Table 1 parameter (mass, X_udot, Z_wdot, "
+        "Z_w, Z_ww) scaled by 1 + U(-spread, spread); statistics as in Table 4.")
+    _add_common(m)
+    m.add_argument("--runs", type=int, required=True, metavar="N", help="number of runs")
+    m.add_argument("--seed", type=int, default=3, help="seed of the perturbations (default 3)")
+    m.add_argument("--workers", type=int, default=None, metavar="W",
+                   help="worker processes (default: all cores)")
+    m.add_argument("--spread", type=float, default=0.2,
+                   help="relative perturbation bound (default 0.2 = +/-20 %%)")
+    m.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="run the campaign on the dask.distributed scheduler at ADDRESS "
+                   "(e.g. tcp://127.0.0.1:8786; --workers is then ignored; needs "
+                   "pip install 'dask[distributed]')")
+    m.set_defaults(func=cmd_montecarlo)
+
+
+def _inputs(args: argparse.Namespace) -> tuple[Config, Seabed, SimOptions]:
+    cfg = load_config(getattr(args, "config", None))
+    controller = getattr(args, "controller", "regulator")
+    if controller not in CONTROLLERS:
+        raise ConfigError("controller", f"unknown controller {controller!r}; choose one of "
+                          + ", ".join(CONTROLLERS))
+    seabed = resolve_seabed(str(args.seabed))
+    t_final = float(getattr(args, "t_final", 1000.0))
+    if not (math.isfinite(t_final) and t_final > 0):
+        raise ConfigError("--t-final", f"must be a positive number of seconds, got {t_final!r}")
+    scenario = Scenario.from_config(cfg) if getattr(args, "disturbances", False) else Scenario()
+    opts = SimOptions(t_final=t_final, t_ss=getattr(args, "t_ss", None),
+                      z0=getattr(args, "z0", None), scenario=scenario,
+                      seed=int(getattr(args, "seed", 0) or 0),
+                      plant=Plant.parse(_plant_name(args).removesuffix("-paper")),
+                      sixdof=SixDofParams.paper_assumptions()
+                      if _plant_name(args) == "6dof-paper" else None)
+    return cfg, seabed, opts
+
+
+def _plant_name(args: argparse.Namespace) -> str:
+    name = str(getattr(args, "plant", "vertical"))
+    if name not in PLANTS:
+        raise ConfigError("--plant", f"unknown plant {name!r}; choose one of " + ", ".join(PLANTS))
+    return name
+
+
+def _design_if_needed(cfg: Config, controller: str) -> Any:
+    if controller != "regulator":
+        return None
+    from bottomfollow.designer.design import run_design
+
+    return run_design(cfg)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """``bottomfollow simulate [CONFIG] --seabed SEABED [--controller NAME] [--json]``."""
+    cfg, seabed, opts = _inputs(args)
+    controller = getattr(args, "controller", "regulator")
+    design = _design_if_needed(cfg, controller)
+    res = simulate(cfg, seabed, controller, opts, design=design,
+                   backend=getattr(args, "backend", "auto"))
+    for w in res.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    if getattr(args, "json", False):
+        out = res.to_json()
+        out["plant"] = _plant_name(args)
+        print(json.dumps(out, allow_nan=False))
+    else:
+        print(_summary(cfg, res))
+    return 0
+
+
+def _fmt(v: Any, spec: str = ".4g") -> str:
+    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) \
+        else format(v, spec)
+
+
+def _summary(cfg: Config, res: SimResult) -> str:
+    m = res.metrics
+    lines = [
+        f"bottomfollow simulate '{cfg.name}': controller {res.controller}, seabed "
+        f"{res.seabed}, z(0) = {res.z0:.2f} m, plant {res.plant}, backend {res.backend} "
+        f"({res.wall_s:.2f} s)",
+        f"  window [{m['t_ss']:g}, {m['t_f']:g}] s: ||e||_2 = {_fmt(m['e_ss_2'])} m s^0.5, "
+        f"||e||_inf = {_fmt(m['e_ss_inf'])} m, rms = {_fmt(m['e_ss_rms'])} m",
+        f"  altitude min {_fmt(m['altitude_min'])} m, |pitch| max "
+        f"{_fmt(m['theta_max_deg'], '.1f')} deg, q_ref saturated "
+        f"{100 * m['q_saturated_fraction']:.1f} % of the time",
+        f"  converged: {'yes' if m['converged'] else 'NO'}"
+        + (" (seabed contact)" if m["contact"] else "")
+        + (" (diverged)" if m["diverged"] else ""),
+    ]
+    return "\n".join(lines)
+
+
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    """``bottomfollow montecarlo [CONFIG] --seabed SEABED --runs N [--seed S] [--json]``."""
+    cfg, seabed, opts = _inputs(args)
+    runs = getattr(args, "runs", None)
+    if runs is None or runs < 1:
+        raise ConfigError("--runs", f"must be an integer >= 1, got {runs!r}")
+    workers = getattr(args, "workers", None)
+    if workers is not None and workers < 1:
+        raise ConfigError("--workers", f"must be an integer >= 1, got {workers!r}")
+    dask = getattr(args, "dask", None)
+    if dask is not None:
+        dask = check_dask_address(dask)  # before the (slow) design
+    controller = getattr(args, "controller", "regulator")
+    design = _design_if_needed(cfg, controller)
+    seed = int(getattr(args, "seed", 3))
+    spread = float(getattr(args, "spread", 0.2))
+    if not (math.isfinite(spread) and 0.0 <= spread < 1.0):
+        raise ConfigError("--spread", f"must be in [0, 1), got {spread!r}")
+    res = monte_carlo(cfg, seabed, runs, seed, controller, opts, design=design,
+                      workers=workers, spread=spread, dask=dask)
+    if getattr(args, "json", False):
+        out = res.to_json()
+        out["plant"] = _plant_name(args)
+        print(json.dumps(out, allow_nan=False))
+    else:
+        print(_mc_summary(cfg, res) + f"\n  plant: {_plant_name(args)}")
+    return 0
+
+
+def _mc_summary(cfg: Config, res: MonteCarloResult) -> str:
+    j = res.to_json()
+    lines = [f"bottomfollow montecarlo '{cfg.name}': {res.runs} runs, controller "
+             f"{res.controller}, seabed {res.seabed}, +/-{100 * res.spread:g} %, seed "
+             f"{res.seed}, {res.workers} workers"
+             + (f" on dask {res.dask_address}" if res.backend == "dask" else "")
+             + f", {res.wall_s:.1f} s",
+             f"  converged: {100 * j['converged_fraction']:.1f} %",
+             "  index          mean       var        min        max"]
+    for key, label in (("e_ss_2", "||e_ss||_2  "), ("e_ss_inf", "||e_ss||_inf")):
+        s = j[key]
+        lines.append(f"  {label} " + " ".join(f"{_fmt(s[k]):>10}" for k in
+                                              ("mean", "var", "min", "max")))
+    if j["not_converged"]:
+        lines.append(f"  not converged: runs {j['not_converged'][:20]}")
+    return "\n".join(lines)

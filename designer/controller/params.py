@@ -1,0 +1,199 @@
+"""Controller parameters: a finished design as the plain data the C templates and the
+Python reference share (:func:`controller_params`), and its fingerprint."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+from typing import Any
+
+import numpy as np
+
+from bottomfollow.codegen.render import canonical_json, params_digest
+from bottomfollow.designer.config import CollocationMethod
+from bottomfollow.designer.controller.flags import FLAG_DOCS, FLAGS
+from bottomfollow.designer.controller.observer import fp_jac_source
+from bottomfollow.designer.model import fp_parameters
+
+#: Schema version of :func:`controller_params`.
+PARAMS_SCHEMA = 1
+#: Bound (deg) of the pitch estimate (at least ``limits.theta_max_deg``).
+THETA_EST_MAX_DEG = 80.0
+#: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.
+DEPTH_MAX = 1.0e4
+#: Largest ``|state|`` accepted before re-initialisation (m, m/s, rad).
+STATE_MAX = 1.0e6
+#: Distance (m) the estimated depth may move from ``z_ref`` before ``z_ref`` follows.
+RECENTER_M = 8.0
+#: Saturation of the altitude-age counter (control periods).
+ALT_AGE_CAP = 2**31 - 1
+
+
+def _floats(a: Any) -> Any:
+    """Nested plain-float lists of an array-like."""
+    return np.asarray(a, dtype=float).tolist()
+
+
+def _hit_tol(nodes: np.ndarray) -> float:
+    """Node-coincidence tolerance, exactly as :func:`designer.cheb.basis`."""
+    return float(1e-14 * max(1.0, float(np.max(np.abs(nodes)))))
+
+
+def _table_params(table: Any) -> dict[str, Any]:
+    d = table.data
+    if table.method is CollocationMethod.ORBIT:
+        scale_by_r = "values_over_r" in d
+        V = np.asarray(d["values_over_r"] if scale_by_r else d["values"], dtype=float)
+        r_nodes = np.asarray(d["r_nodes"], dtype=float)
+        s_nodes = np.asarray(d["s_nodes"], dtype=float)
+        return {
+            "kind": "orbit",
+            "dim": 2,
+            "radius": float(d["radius"]),
+            "n_r": int(r_nodes.size),
+            "n_s": int(s_nodes.size),
+            "r_nodes": _floats(r_nodes),
+            "r_weights": _floats(d["r_weights"]),
+            "r_tol": _hit_tol(r_nodes),
+            "s_nodes": _floats(s_nodes),
+            "s_weights": _floats(d["s_weights"]),
+            "s_tol": _hit_tol(s_nodes),
+            "phi1": _floats(d["phi1"]),
+            "scale_by_r": scale_by_r,
+            "values": _floats(V),  # (3, n_r, n_s)
+            "pi": math.pi,
+            "two_pi": 2.0 * math.pi,
+        }
+    if table.method is CollocationMethod.PAPER:
+        raise ValueError("PAPER (eq. 15) tables are for comparison only and are not generated")
+    nodes = np.asarray(d["nodes"], dtype=float)
+    n = int(nodes.size)
+    dim = 2 * int(table.N)
+    V = np.asarray(d["values"], dtype=float)
+    if V.shape != (3,) + (n,) * dim:
+        raise ValueError(f"chebyshev table has shape {V.shape}, expected {(3,) + (n,) * dim}")
+    return {
+        "kind": "chebyshev",
+        "dim": dim,
+        "n_axis": n,
+        "size": n**dim,
+        "tmp_size": n ** (dim - 1),
+        "axis_half_width": _floats(d["axis_half_width"]),
+        "nodes": _floats(nodes),
+        "weights": _floats(d["weights"]),
+        "tol": _hit_tol(nodes),
+        "values": _floats(V.reshape(3, -1)),  # (3, n^dim), C order (last axis fastest)
+    }
+
+
+def controller_params(design: Any) -> dict[str, Any]:
+    """Everything the discrete-time controller needs, as plain data.
+
+    Parameters
+    ----------
+    design : designer.design.Design
+        A finished design (ORBIT or CHEBYSHEV table).
+
+    Returns
+    -------
+    dict
+        JSON-serialisable: ints, floats, strings, bools and nested lists.
+        Units: m, s, m/s, rad, rad/s. Keys include ``dt`` (s), ``V_d``
+        (m/s), ``h_d`` (m), ``fp_p`` (the parameters of f_p,
+        :data:`bottomfollow.designer.model.FP_PARAMETERS`) and ``fp_jac_c`` (f_p and
+        its Jacobian printed as C from the CasADi model), the gains ``K``,
+        ``l1 = L1[:, 0]``, ``l2 = L2[:, 1]``, the seabed-observer matrices
+        ``M2``, ``m2``, ``dtM2S = dt M2 S``, the limits, the flag bits and
+        ``table`` (the regulator lookup table).
+
+    Raises
+    ------
+    ValueError
+        For a PAPER table, or gains without the block structure of eq. (11)
+        (``L1`` must act on the depth innovation only, ``L2`` on the seabed
+        innovation only; guaranteed by config validation and by the LQR
+        design).
+    """
+    cfg = design.cfg
+    model = design.model
+    gains = design.gains
+    N = int(cfg.exo.N)
+    n_xi = 2 * N + 1
+    dt = float(cfg.sampling.dt_control)
+    L1 = np.asarray(gains.L1, dtype=float)
+    L2 = np.asarray(gains.L2, dtype=float)
+    if L1.shape != (3, 2) or L2.shape != (n_xi, 2):
+        raise ValueError(f"gain shapes L1 {L1.shape}, L2 {L2.shape} do not match N = {N}")
+    if np.any(L1[:, 1] != 0.0) or np.any(L2[:, 0] != 0.0):
+        raise ValueError("L1 must have only its first column and L2 only its second (eq. 11)")
+    l1 = L1[:, 0]
+    l2 = L2[:, 1]
+    S = np.asarray(model.S, dtype=float)
+    F = np.asarray(model.F, dtype=float)
+    M2 = np.linalg.inv(np.eye(n_xi) - dt * (S + np.outer(l2, F)))
+    m2 = -dt * (M2 @ l2)
+    dtM2S = dt * (M2 @ S)
+    lim = cfg.limits
+    theta_est_max_deg = max(THETA_EST_MAX_DEG, float(lim.theta_max_deg))
+    sf = cfg.safety
+    theta_env = math.radians(float(lim.theta_max_deg) - float(sf.pitch_margin_deg))
+    K = np.asarray(gains.K, dtype=float)
+    if sf.depth_error_max is not None:
+        e_max = float(sf.depth_error_max)
+    elif K[0] != 0.0:
+        e_max = float(0.8 * theta_env * abs(K[2]) / abs(K[0]))
+    else:
+        e_max = 1.0e6
+    outage_ratio = float(sf.outage_s) / dt
+    outage_steps = int(round(outage_ratio)) if abs(outage_ratio - round(outage_ratio)) < 1e-9 \
+        else int(math.floor(outage_ratio))
+    try:
+        version = importlib.metadata.version("bottomfollow")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
+        version = "0+unknown"
+    return {
+        "schema": PARAMS_SCHEMA,
+        "version": version,
+        "name": str(cfg.name),
+        "N": N,
+        "n_xi": n_xi,
+        "method": design.table.method.value,
+        "dt": dt,
+        "newton_steps": int(cfg.sampling.newton_steps),
+        "V_d": float(cfg.mission.V_d),
+        "h_d": float(cfg.mission.h_d),
+        "fp_p": fp_parameters(cfg),
+        "fp_jac_c": fp_jac_source(),
+        "K": _floats(gains.K),
+        "l1": _floats(l1),
+        "l2": _floats(l2),
+        "F": _floats(F),
+        "M2": _floats(M2),
+        "m2": _floats(m2),
+        "dtM2S": _floats(dtM2S),
+        "u_max": float(lim.u_max),
+        "q_max": float(lim.q_max),
+        "theta_max": math.radians(float(lim.theta_max_deg)),
+        "theta_max_deg": float(lim.theta_max_deg),
+        "k_env": float(sf.k_env),
+        "theta_env": theta_env,
+        "e_max": e_max,
+        "gate_m": float(sf.gate_m),
+        "gate_max_reject": int(sf.gate_max_reject),
+        "outage_climb_m": float(sf.outage_climb_m),
+        "floor_m": float(sf.floor_m),
+        "theta_est_max": math.radians(theta_est_max_deg),
+        "altitude_max": float(lim.altitude_max),
+        "depth_max": DEPTH_MAX,
+        "state_max": STATE_MAX,
+        "recenter_m": RECENTER_M,
+        "alt_outage_s": float(sf.outage_s),
+        "alt_outage_steps": outage_steps,
+        "alt_age_cap": ALT_AGE_CAP,
+        "flags": dict(FLAGS),
+        "flag_docs": dict(FLAG_DOCS),
+        "table": _table_params(design.table),
+    }
+
+
+__all__ = ["PARAMS_SCHEMA", "canonical_json", "controller_params", "params_digest"]

@@ -1,0 +1,611 @@
+"""Controller parameters and the Python reference of the generated C controller.
+
+:func:`controller_params` turns a :class:`designer.design.Design` into plain
+data (numbers, nested lists, strings): everything the discrete-time
+controller needs. It is the single source of truth shared by
+:class:`ReferenceController` (this module) and the C templates
+(:mod:`codegen.render`); the SHA-256 of its canonical JSON
+(:func:`params_digest`) names the design in every generated file.
+
+:class:`ReferenceController` runs, step for step and in the same order of
+floating-point operations, what ``bf_step`` of ``bf_controller.c`` runs, so
+that the double build agrees with it to rounding (about 1e-15 relative; the
+tests allow 1e-12). It uses only :mod:`math` and :mod:`numpy`, never CasADi.
+
+The discrete-time controller (one call per control period ``dt``)
+------------------------------------------------------------------
+Signals: ``depth`` (m, positive down), ``altitude`` (m above the seabed),
+``altitude_fresh``. The controller's depth channel is ``z_c = depth + h_d``
+(NOTES: after eq. 7 ``z`` means ``z + h_d``) and its seabed channel is
+``z_s = depth + altitude``.
+
+1. Depth is valid iff finite and ``|depth| <= depth_max``. If not, the vehicle
+   observer runs open loop for this period (its depth innovation is zero),
+   which is the same as measuring the predicted ``eta_z+ - h_d``; flag
+   ``DEPTH_INVALID``.
+2. Vehicle observer, eq. (11a) by backward Euler (Section 5):
+   ``G(e) = e - eta1 - dt (f_p(e, q_prev) - l1 (z_c - e_z)) = 0`` solved by
+   ``newton_steps`` Newton steps from ``e = eta1`` with the exact Jacobian
+   ``I - dt (df_p/de + l1 [1 0 0])`` (3x3 Gaussian elimination with partial
+   pivoting). ``q_prev`` is the previous output. The pitch estimate is
+   clamped to ``+/- theta_est_max`` (80 deg) after every Newton step, so that
+   ``1/cos`` stays bounded.
+3. Altitude is valid iff fresh, finite and ``0 < altitude <= altitude_max``.
+   A valid sample sets the held seabed depth ``z_s = depth + altitude``
+   (``depth`` being the predicted one if the depth was invalid). Without one
+   the last valid ``z_s`` is kept: the seabed does not move with the vehicle,
+   the altitude does, so holding the altitude would drag the seabed estimate
+   along with every depth change between altimeter pings; holding ``z_s``
+   keeps the seabed where it was last seen (zero-order hold of the seabed
+   channel, which is what the observer (11b) integrates).
+4. Seabed observer, eq. (11b) by backward Euler:
+   ``eta2+ = M2 eta2 + m2 z_s`` with ``M2 = inv(I - dt (S + l2 F))`` and
+   ``m2 = -dt M2 l2``, evaluated in the algebraically identical innovation
+   form ``eta2+ = eta2 + (dt M2 S) eta2 + m2 (z_s - F eta2)``, which never
+   subtracts two large depths (it matters in single precision).
+5. Any state non-finite or beyond ``state_max``: re-initialise from the last
+   valid depth and the held seabed depth (``bf_init``), flag ``REINIT``.
+6. Depth-like states (``eta_z``, ``xi_0``, held ``z_s``) are stored relative
+   to a reference depth ``z_ref`` (set by ``init``); when the estimated depth
+   is more than ``recenter_m`` from it, ``z_ref`` moves to it. Bookkeeping
+   only: in double it changes nothing beyond rounding, in single precision it
+   keeps the rounding of the observers at the scale of metres, not of the
+   depth.
+7. Law: ``pi_z = F eta2``; ``(pi_w, pi_theta, alpha_q) = table(eta2[1:])``;
+   ``q_r = alpha_q + K (eta1 - [pi_z, pi_w, pi_theta])`` (eq. 11c);
+   ``u_r = (V_d - eta_w sin eta_theta) / cos eta_theta`` (eq. 13).
+8. Safety layer (``[safety]`` of the configuration), which leaves the law
+   untouched near the target:
+   - the depth error ``eta_z - pi_z`` fed to ``K`` is bounded by ``e_max``
+     (far from the target the vehicle glides to it at a bounded pitch);
+   - altitude floor: if ``eta_z - z_s - floor_m`` (the measured altitude
+     deficit) exceeds that error, it replaces it (capped at ``5 e_max``);
+   - off the table (the exo-state estimate clamped), the simpler law of
+     Section 5 on the measured seabed: ``pi = [z_s, 0, 0]``, ``alpha_q = 0``;
+   - altimeter innovation gate: a seabed depth more than ``gate_m`` from the
+     last accepted one is rejected, unless ``gate_max_reject`` were rejected
+     in a row; after ``outage_s`` without a valid altitude the law holds a
+     depth ``outage_climb_m`` above the depth at the start of the outage, and
+     the first valid sample afterwards re-seeds ``eta2``;
+   - pitch envelope ``k_env (-theta_env - eta_theta) <= q_r <= k_env
+     (theta_env - eta_theta)`` with ``theta_env = theta_max - margin``;
+   then ``|q_r| <= q_max``, ``|u_r| <= u_max``; a final guard replaces
+   anything still out of range (NaN) by ``q_r = 0``, ``u_r = V_d``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from bottomfollow.designer.controller.observer import observer1_step
+from bottomfollow.designer.controller.params import controller_params
+
+
+def _basis(x: float, nodes: list[float], wts: list[float], tol: float) -> list[float]:
+    """Barycentric Lagrange basis at ``x`` (cardinal at a node), as ``bf_basis`` in C."""
+    n = len(nodes)
+    for j in range(n):
+        if abs(x - nodes[j]) < tol:
+            out = [0.0] * n
+            out[j] = 1.0
+            return out
+    g = [0.0] * n
+    G = 0.0
+    for j in range(n):
+        g[j] = wts[j] / (x - nodes[j])
+        G = G + g[j]
+    return [gj / G for gj in g]
+
+
+class ReferenceTable:
+    """Regulator-table interpolation exactly as the generated C does it.
+
+    Parameters
+    ----------
+    table : dict
+        ``controller_params(design)["table"]``.
+    """
+
+    def __init__(self, table: dict[str, Any]) -> None:
+        self.kind: str = table["kind"]
+        self.dim: int = int(table["dim"])
+        if self.kind == "orbit":
+            self.R = float(table["radius"])
+            self.r_nodes = [float(v) for v in table["r_nodes"]]
+            self.r_weights = [float(v) for v in table["r_weights"]]
+            self.r_tol = float(table["r_tol"])
+            self.s_nodes = [float(v) for v in table["s_nodes"]]
+            self.s_weights = [float(v) for v in table["s_weights"]]
+            self.s_tol = float(table["s_tol"])
+            self.phi1 = [float(v) for v in table["phi1"]]
+            self.scale_by_r = bool(table["scale_by_r"])
+            self.V = np.asarray(table["values"], dtype=float)  # (3, n_r, n_s)
+            self.pi = float(table["pi"])
+            self.two_pi = float(table["two_pi"])
+        elif self.kind == "chebyshev":
+            self.n = int(table["n_axis"])
+            self.hw = [float(v) for v in table["axis_half_width"]]
+            self.nodes = [float(v) for v in table["nodes"]]
+            self.weights = [float(v) for v in table["weights"]]
+            self.tol = float(table["tol"])
+            self.V = np.asarray(table["values"], dtype=float)  # (3, n^dim)
+        else:  # pragma: no cover - controller_params never emits another kind
+            raise ValueError(f"unknown table kind {self.kind!r}")
+
+    def __call__(self, x: Any) -> tuple[float, float, float, bool]:
+        """Interpolate at one exo-state point.
+
+        Parameters
+        ----------
+        x : sequence of floats, length ``2N``
+            Oscillating exo-state ``eta2[1:]`` (m); finite.
+
+        Returns
+        -------
+        pi_w : float
+            Heave-velocity mapping (m/s).
+        pi_theta : float
+            Pitch mapping (rad).
+        alpha_q : float
+            Feed-forward pitch rate (rad/s).
+        clamped : bool
+            Whether ``x`` was outside the table and was clamped to it.
+        """
+        if self.kind == "orbit":
+            return self._orbit(float(x[0]), float(x[1]))
+        return self._tensor([float(v) for v in x])
+
+    def _orbit(self, a: float, b: float) -> tuple[float, float, float, bool]:
+        R = self.R
+        clamped = False
+        m = max(abs(a), abs(b))
+        if m > R:
+            # certainly outside; scale first so that a*a + b*b cannot overflow
+            a1 = a / m
+            b1 = b / m
+            f = R / math.sqrt(a1 * a1 + b1 * b1)
+            a = a1 * f
+            b = b1 * f
+            clamped = True
+        else:
+            r0 = math.sqrt(a * a + b * b)
+            if r0 > R:
+                f = R / r0
+                a = a * f
+                b = b * f
+                clamped = True
+        r = math.sqrt(a * a + b * b)
+        phi = math.atan2(a, b)
+        lr = _basis(r, self.r_nodes, self.r_weights, self.r_tol)
+        phi1 = 0.0
+        for k in range(len(lr)):
+            phi1 = phi1 + lr[k] * self.phi1[k]
+        s = math.fmod(phi - phi1, self.two_pi)
+        if s < 0.0:
+            s = s + self.two_pi
+        sign = 1.0
+        if s >= self.pi:
+            s = s - self.pi
+            sign = -1.0
+        ls = _basis(s, self.s_nodes, self.s_weights, self.s_tol)
+        # contract s, then r; add.accumulate sums left to right like the C loops,
+        # so the double results are bitwise identical
+        inner = np.add.accumulate(self.V * np.asarray(ls), axis=2)[:, :, -1]
+        acc = np.add.accumulate(inner * np.asarray(lr), axis=1)[:, -1]
+        scale = r * sign if self.scale_by_r else sign
+        return float(acc[0] * scale), float(acc[1] * scale), float(acc[2] * scale), clamped
+
+    def _tensor(self, x: list[float]) -> tuple[float, float, float, bool]:
+        clamped = False
+        bases = []
+        for j in range(self.dim):
+            hw = self.hw[j]
+            xj = x[j]
+            if xj > hw:
+                xj = hw
+                clamped = True
+            elif xj < -hw:
+                xj = -hw
+                clamped = True
+            bases.append(_basis(xj / hw, self.nodes, self.weights, self.tol))
+        buf = self.V
+        n = self.n
+        for j in range(self.dim - 1, -1, -1):  # contract the last axis first, as in C
+            blk = buf.reshape(3, -1, n) * np.asarray(bases[j])
+            buf = np.add.accumulate(blk, axis=2)[:, :, -1]
+        out = buf.reshape(3)
+        return float(out[0]), float(out[1]), float(out[2]), clamped
+
+    def evaluate(self, xs: Any) -> np.ndarray:
+        """Values at many points: ``(m, 2N) -> (m, 3)`` (clamping as in C)."""
+        pts = np.atleast_2d(np.asarray(xs, dtype=float))
+        return np.array([self(p)[:3] for p in pts])
+
+
+class ReferenceController:
+    """Python reference of the generated C controller (``bf_init``/``bf_step``).
+
+    Depths are held relative to a reference depth ``z_ref`` (m), which follows
+    the vehicle in steps of at least ``recenter_m``: the observers then work
+    on numbers of a few metres, so single-precision rounding does not grow
+    with the depth (at 50 m a float ulp is 4e-6 m, and ``q_ref`` sees it
+    through ``K_z``). The frame is exact bookkeeping: every output and every
+    absolute estimate (:attr:`state`) is the same as without it, up to
+    rounding.
+
+    Parameters
+    ----------
+    params : dict
+        From :func:`controller_params`.
+
+    Attributes
+    ----------
+    eta1 : list of 3 floats
+        Vehicle-state estimate ``[eta_z - z_ref (m), eta_w (m/s), eta_theta
+        (rad)]``; ``eta_z`` is the controller's depth channel, depth + ``h_d``.
+    eta2 : list of 2N+1 floats
+        Exo-state estimate ``[xi_0 - z_ref (m), xi_1 .. xi_2N (m)]``.
+    z_ref : float
+        Reference depth (m) of ``eta1[0]``, ``eta2[0]`` and ``z_s_hold``.
+    q_prev : float
+        Previous output ``q_ref`` (rad/s), used by the vehicle observer.
+    z_s_hold : float
+        Held seabed depth ``depth + altitude - z_ref`` of the last valid sample (m).
+    depth_last : float
+        Last valid depth (m, absolute), used for re-initialisation.
+    alt_age_steps : int
+        Control periods since the last valid altitude (saturating).
+    """
+
+    #: Field names of :meth:`snapshot`, as the members of ``struct bf_controller``.
+    STATE_FIELDS = ("eta1", "eta2", "z_ref", "q_prev", "z_s_hold", "depth_last",
+                    "z_hold", "alt_age_steps", "reject_count", "outage_active")
+
+    def __init__(self, params: dict[str, Any]) -> None:
+        p = params
+        self.params = params
+        self.n_xi = int(p["n_xi"])
+        self.dt = float(p["dt"])
+        self.newton_steps = int(p["newton_steps"])
+        self.V_d = float(p["V_d"])
+        self.h_d = float(p["h_d"])
+        self.fp_p = [float(v) for v in p["fp_p"]]
+        self.K = [float(v) for v in p["K"]]
+        self.l1 = [float(v) for v in p["l1"]]
+        self.F = [float(v) for v in p["F"]]
+        self.m2 = [float(v) for v in p["m2"]]
+        self.dtM2S = [[float(v) for v in row] for row in p["dtM2S"]]
+        self.u_max = float(p["u_max"])
+        self.q_max = float(p["q_max"])
+        self.theta_max = float(p["theta_max"])
+        self.theta_env = float(p["theta_env"])
+        self.e_max = float(p["e_max"])
+        self.gate_m = float(p["gate_m"])
+        self.gate_max_reject = int(p["gate_max_reject"])
+        self.outage_climb_m = float(p["outage_climb_m"])
+        self.floor_m = float(p["floor_m"])
+        self.k_env = float(p["k_env"])
+        self.theta_est_max = float(p["theta_est_max"])
+        self.altitude_max = float(p["altitude_max"])
+        self.depth_max = float(p["depth_max"])
+        self.state_max = float(p["state_max"])
+        self.recenter_m = float(p["recenter_m"])
+        self.outage_steps = int(p["alt_outage_steps"])
+        self.age_cap = int(p["alt_age_cap"])
+        self.flags = dict(p["flags"])
+        self.table = ReferenceTable(p["table"])
+        self.eta1 = [0.0, 0.0, 0.0]
+        self.eta2 = [0.0] * self.n_xi
+        self.z_ref = 0.0
+        self.q_prev = 0.0
+        self.z_s_hold = 0.0
+        self.depth_last = 0.0
+        self.alt_age_steps = 0
+        self.z_hold = 0.0
+        self.reject_count = 0
+        self.outage_active = 0
+        self.init(0.0, math.nan)
+
+    @classmethod
+    def from_design(cls, design: Any) -> ReferenceController:
+        """Build from a :class:`designer.design.Design`."""
+        return cls(controller_params(design))
+
+    # -------------------------------------------------------------- state
+
+    @property
+    def state(self) -> np.ndarray:
+        """Absolute ``[eta1, eta2]`` (m, m/s, rad), length ``3 + 2N + 1``, as ``bf_get_state``."""
+        out = self.eta1 + self.eta2
+        out[0] = self.eta1[0] + self.z_ref
+        out[3] = self.eta2[0] + self.z_ref
+        return np.array(out)
+
+    @property
+    def eta1_abs(self) -> list[float]:
+        """Absolute vehicle estimate ``[eta_z (m, depth + h_d), eta_w (m/s), eta_theta (rad)]``."""
+        return [self.eta1[0] + self.z_ref, self.eta1[1], self.eta1[2]]
+
+    @property
+    def eta2_abs(self) -> list[float]:
+        """Absolute exo-state estimate ``[xi_0 (m), xi_1 .. xi_2N (m)]``."""
+        return [self.eta2[0] + self.z_ref] + self.eta2[1:]
+
+    def seabed_estimate(self) -> float:
+        """The seabed observer's output ``F eta2`` as an absolute depth (m), as
+        ``bf_seabed_estimate`` (same summation order: bitwise equal in double)."""
+        fe = 0.0
+        for i in range(self.n_xi):
+            fe = fe + self.F[i] * self.eta2[i]
+        return fe + self.z_ref
+
+    def snapshot(self) -> dict[str, Any]:
+        """The complete state, keyed like the members of ``struct bf_controller``."""
+        return {
+            "eta1": list(self.eta1),
+            "eta2": list(self.eta2),
+            "z_ref": self.z_ref,
+            "q_prev": self.q_prev,
+            "z_s_hold": self.z_s_hold,
+            "depth_last": self.depth_last,
+            "z_hold": self.z_hold,
+            "alt_age_steps": self.alt_age_steps,
+            "reject_count": self.reject_count,
+            "outage_active": self.outage_active,
+        }
+
+    def restore(self, snap: dict[str, Any]) -> None:
+        """Set the complete state from :meth:`snapshot` output (or a C struct read)."""
+        eta1 = [float(v) for v in snap["eta1"]]
+        eta2 = [float(v) for v in snap["eta2"]]
+        if len(eta1) != 3 or len(eta2) != self.n_xi:
+            raise ValueError("snapshot has the wrong state dimensions")
+        self.eta1 = eta1
+        self.eta2 = eta2
+        self.z_ref = float(snap["z_ref"])
+        self.q_prev = float(snap["q_prev"])
+        self.z_s_hold = float(snap["z_s_hold"])
+        self.depth_last = float(snap["depth_last"])
+        self.alt_age_steps = int(snap["alt_age_steps"])
+        self.z_hold = float(snap["z_hold"])
+        self.reject_count = int(snap["reject_count"])
+        self.outage_active = int(snap["outage_active"])
+
+    def _depth_ok(self, depth: float) -> bool:
+        return math.isfinite(depth) and abs(depth) <= self.depth_max
+
+    def _alt_ok(self, altitude: float) -> bool:
+        return math.isfinite(altitude) and 0.0 < altitude <= self.altitude_max
+
+    def _reset(self) -> None:
+        """Observers from ``depth_last`` and ``z_s_hold`` (as ``bf_reset`` in C)."""
+        self.eta1 = [(self.depth_last - self.z_ref) + self.h_d, 0.0, 0.0]
+        self.eta2 = [self.z_s_hold] + [0.0] * (self.n_xi - 1)
+        self.q_prev = 0.0
+        self.reject_count = 0
+        self.outage_active = 0
+        self.z_hold = self.eta1[0]
+
+    def init(self, depth: float, altitude: float) -> None:
+        """Start the observers from the first measurements (``bf_init``).
+
+        Parameters
+        ----------
+        depth : float
+            Depth (m, positive down); NaN/Inf or beyond ``depth_max`` is taken as 0.
+        altitude : float
+            Altitude (m); if invalid the seabed is assumed ``h_d`` below the
+            vehicle and the altitude age starts at the outage time.
+        """
+        depth = float(depth)
+        altitude = float(altitude)
+        d = depth if self._depth_ok(depth) else 0.0
+        self.depth_last = d
+        self.z_ref = d
+        if self._alt_ok(altitude):
+            self.z_s_hold = altitude
+            self.alt_age_steps = 0
+        else:
+            self.z_s_hold = self.h_d
+            self.alt_age_steps = self.outage_steps
+        self._reset()
+
+    # --------------------------------------------------------------- step
+
+    def _observer1(self, zc: float, gate: float) -> list[float]:
+        """Backward-Euler vehicle observer by Newton (``bf_observer1_step`` in C)."""
+        return observer1_step(self.eta1, self.q_prev, zc, gate, self.l1, self.fp_p, self.dt,
+                              self.newton_steps, self.theta_est_max)
+
+    def _bounded(self, v: list[float]) -> bool:
+        sm = self.state_max
+        return all(abs(x) <= sm for x in v)  # False for NaN
+
+    def _age(self) -> None:
+        if self.alt_age_steps < self.age_cap:
+            self.alt_age_steps += 1
+
+    def step(self, depth: float, altitude: float, fresh: int | bool) -> tuple[float, float, int]:
+        """One control period (``bf_step``).
+
+        Parameters
+        ----------
+        depth : float
+            Depth (m, positive down), sampled every call.
+        altitude : float
+            Altitude above the seabed (m); used only if ``fresh``.
+        fresh : int or bool
+            Non-zero when ``altitude`` is a new altimeter sample.
+
+        Returns
+        -------
+        u_ref : float
+            Surge-speed reference (m/s), ``|u_ref| <= u_max``.
+        q_ref : float
+            Pitch-rate reference (rad/s), ``|q_ref| <= q_max``.
+        flags : int
+            Bit mask of :data:`FLAGS`.
+        """
+        depth = float(depth)
+        altitude = float(altitude)
+        fl = self.flags
+        flags = 0
+        h_d = self.h_d
+        # 1. depth, relative to z_ref
+        depth_ok = self._depth_ok(depth)
+        if depth_ok:
+            self.depth_last = depth
+            dz = depth - self.z_ref
+            zc = dz + h_d
+            gate = 1.0
+        else:
+            flags |= fl["DEPTH_INVALID"]
+            dz = 0.0
+            zc = 0.0
+            gate = 0.0
+        # 2. vehicle observer
+        e = self._observer1(zc, gate)
+        reinit = False
+        if self._bounded(e):
+            self.eta1 = e
+        else:
+            reinit = True
+        depth_used = dz if depth_ok else self.eta1[0] - h_d
+        # 3. altitude: validity, innovation gate, outage
+        if fresh:
+            if self._alt_ok(altitude):
+                cand = depth_used + altitude
+                in_outage = self.alt_age_steps > self.outage_steps
+                jump = abs(cand - self.z_s_hold)
+                if (not in_outage) and jump > self.gate_m \
+                        and self.reject_count < self.gate_max_reject:
+                    flags |= fl["ALT_OUTLIER"]
+                    self.reject_count += 1
+                    self._age()
+                else:
+                    if in_outage:
+                        self.eta2 = [cand] + [0.0] * (self.n_xi - 1)
+                    self.z_s_hold = cand
+                    self.alt_age_steps = 0
+                    self.reject_count = 0
+                    self.outage_active = 0
+            else:
+                flags |= fl["ALT_INVALID"]
+                self._age()
+        else:
+            flags |= fl["ALT_STALE"]
+            self._age()
+        if self.alt_age_steps > self.outage_steps:
+            flags |= fl["ALT_OUTAGE"]
+            if not self.outage_active:
+                self.outage_active = 1
+                self.z_hold = self.eta1[0] - self.outage_climb_m
+        z_s = self.z_s_hold
+        # 4. seabed observer (innovation form of eta2+ = M2 eta2 + m2 z_s)
+        if not reinit:
+            eta2 = self.eta2
+            n = self.n_xi
+            fe = 0.0
+            for i in range(n):
+                fe = fe + self.F[i] * eta2[i]
+            innov = z_s - fe
+            new = [0.0] * n
+            for i in range(n):
+                acc = 0.0
+                row = self.dtM2S[i]
+                for j in range(n):
+                    acc = acc + row[j] * eta2[j]
+                acc = acc + self.m2[i] * innov
+                new[i] = eta2[i] + acc
+            if self._bounded(new):
+                self.eta2 = new
+            else:
+                reinit = True
+        # 5. re-initialisation
+        if reinit:
+            flags |= fl["REINIT"]
+            self._reset()
+        # 6. move the reference depth with the vehicle
+        shift = self.eta1[0] - h_d
+        if abs(shift) > self.recenter_m:
+            new_ref = self.z_ref + shift
+            applied = new_ref - self.z_ref
+            self.z_ref = new_ref
+            self.eta1[0] = self.eta1[0] - applied
+            self.eta2[0] = self.eta2[0] - applied
+            self.z_s_hold = self.z_s_hold - applied
+            self.z_hold = self.z_hold - applied
+        # 7. law
+        u, q, flags = self._law(flags)
+        self.q_prev = q
+        return u, q, flags
+
+    def _law(self, flags: int) -> tuple[float, float, int]:
+        fl = self.flags
+        eta1 = self.eta1
+        eta2 = self.eta2
+        if self.outage_active:
+            # outage: hold depth z_hold over an assumed flat seabed
+            pz, pw, pth, alpha = self.z_hold, 0.0, 0.0, 0.0
+        else:
+            pz = 0.0
+            for i in range(self.n_xi):
+                pz = pz + self.F[i] * eta2[i]
+            pw, pth, alpha, clamped = self.table(eta2[1:])
+            if clamped:
+                # off the table the regulator mappings do not hold: the
+                # simpler law of Section 5 on the measured seabed depth
+                flags |= fl["TABLE_CLAMPED"]
+                pz, pw, pth, alpha = self.z_s_hold, 0.0, 0.0, 0.0
+        K = self.K
+        ez = eta1[0] - pz
+        if ez > self.e_max:
+            ez = self.e_max
+            flags |= fl["DEPTH_ERROR_BOUNDED"]
+        elif ez < -self.e_max:
+            ez = -self.e_max
+            flags |= fl["DEPTH_ERROR_BOUNDED"]
+        if not self.outage_active:
+            # altitude floor: eta_z - z_s = h_d - (estimated altitude)
+            deficit = (eta1[0] - self.z_s_hold) - self.floor_m
+            if deficit > ez:
+                ez = deficit if deficit < 5.0 * self.e_max else 5.0 * self.e_max
+                flags |= fl["ALT_FLOOR"]
+        q = alpha
+        q = q + K[0] * ez
+        q = q + K[1] * (eta1[1] - pw)
+        q = q + K[2] * (eta1[2] - pth)
+        th = eta1[2]
+        u = (self.V_d - eta1[1] * math.sin(th)) / math.cos(th)
+        up = self.k_env * (self.theta_env - th)
+        lo = self.k_env * (-self.theta_env - th)
+        if q > up:
+            q = up
+            flags |= fl["PITCH_ENVELOPE"]
+        if q < lo:
+            q = lo
+            flags |= fl["PITCH_ENVELOPE"]
+        qm = self.q_max
+        if q > qm:
+            q = qm
+            flags |= fl["Q_SATURATED"]
+        elif q < -qm:
+            q = -qm
+            flags |= fl["Q_SATURATED"]
+        um = self.u_max
+        if u > um:
+            u = um
+            flags |= fl["U_SATURATED"]
+        elif u < -um:
+            u = -um
+            flags |= fl["U_SATURATED"]
+        if not (-qm <= q <= qm):
+            q = 0.0
+            flags |= fl["OUTPUT_GUARD"]
+        if not (-um <= u <= um):
+            u = self.V_d
+            flags |= fl["OUTPUT_GUARD"]
+        return u, q, flags

@@ -1,0 +1,69 @@
+"""Seabeds: profiles along a track, grids, readers, the shipped catalogue, Fourier fits.
+
+Modules, from the bottom up:
+
+* :mod:`.profile` -- the :class:`Seabed` profile type and the paper's sinusoid;
+* :mod:`.io` -- transect files (CSV ``x_m,depth_m``);
+* :mod:`.grid` -- bathymetry grids (``.npz``), straight and random cuts;
+* :mod:`.catalogue` -- the measured seabeds shipped with the package, by name;
+* :mod:`.spec` -- the ``--seabed SEABED`` specifications of the command line;
+* :mod:`.fourier` -- least-squares Fourier series of a window (the paper's Fig. 3).
+"""
+
+from bottomfollow.designer.seabed.catalogue import (
+    BATHYMETRY_ENV,
+    MONTEREY_END_XY,
+    MONTEREY_FLANK_END_XY,
+    MONTEREY_FLANK_START_XY,
+    MONTEREY_START_XY,
+    bathymetry_dir,
+    bering_transect,
+    monterey_canyon_transect,
+    monterey_flank_transect,
+    portsmouth_transect,
+)
+from bottomfollow.designer.seabed.fourier import FourierFit, fourier_fit
+from bottomfollow.designer.seabed.grid import Grid, cut_transect, load_grid, random_transects
+from bottomfollow.designer.seabed.io import load_csv
+from bottomfollow.designer.seabed.profile import (
+    SINUSOID_AMPLITUDE_M,
+    SINUSOID_MEAN_M,
+    SINUSOID_PHASE_RAD,
+    SINUSOID_WAVENUMBER,
+    Seabed,
+    SeabedError,
+    sinusoid,
+    sinusoid_depth,
+    sinusoid_slope,
+)
+from bottomfollow.designer.seabed.spec import resolve_seabed
+
+__all__ = [
+    "BATHYMETRY_ENV",
+    "MONTEREY_END_XY",
+    "MONTEREY_FLANK_END_XY",
+    "MONTEREY_FLANK_START_XY",
+    "MONTEREY_START_XY",
+    "SINUSOID_AMPLITUDE_M",
+    "SINUSOID_MEAN_M",
+    "SINUSOID_PHASE_RAD",
+    "SINUSOID_WAVENUMBER",
+    "FourierFit",
+    "Grid",
+    "Seabed",
+    "SeabedError",
+    "bathymetry_dir",
+    "bering_transect",
+    "cut_transect",
+    "fourier_fit",
+    "load_csv",
+    "load_grid",
+    "monterey_canyon_transect",
+    "monterey_flank_transect",
+    "portsmouth_transect",
+    "random_transects",
+    "resolve_seabed",
+    "sinusoid",
+    "sinusoid_depth",
+    "sinusoid_slope",
+]

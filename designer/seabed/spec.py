@@ -1,0 +1,90 @@
+"""Seabed specifications of the command line (``--seabed SEABED``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from bottomfollow.designer.seabed.catalogue import (
+    bathymetry_dir,
+    bering_transect,
+    monterey_canyon_transect,
+    monterey_flank_transect,
+    portsmouth_transect,
+)
+from bottomfollow.designer.seabed.grid import cut_transect, load_grid
+from bottomfollow.designer.seabed.io import load_csv
+from bottomfollow.designer.seabed.profile import (
+    Seabed,
+    SeabedError,
+    sinusoid,
+)
+
+
+def resolve_seabed(spec: str) -> Seabed:
+    """Map a command-line seabed specification to a :class:`Seabed`.
+
+    Parameters
+    ----------
+    spec : str
+        ``"sinusoid"`` (the paper's seabed, :func:`sinusoid`), ``"portsmouth"``,
+        ``"bering"``, ``"monterey"``, ``"monterey_flank"`` (the shipped
+        transects; case-insensitive); ``GRID.npz:X0,Y0:X1,Y1``, a transect cut
+        from a grid (:func:`load_grid`; a bare file name is looked up in the
+        shipped bathymetry folder) between two points in grid-local metres,
+        bilinear at 1 m spacing (:func:`cut_transect`);
+        or else the path of a CSV file for :func:`load_csv`.
+
+    Returns
+    -------
+    Seabed
+        The seabed.
+
+    Raises
+    ------
+    SeabedError
+        If the specification is empty or the data cannot be loaded.
+    """
+    key = spec.strip()
+    if not key:
+        raise SeabedError(
+            "seabed: empty specification (use sinusoid, portsmouth, bering, monterey, "
+            "monterey_flank or a CSV path)"
+        )
+    named = {
+        "sinusoid": sinusoid,
+        "portsmouth": portsmouth_transect,
+        "bering": bering_transect,
+        "monterey": monterey_canyon_transect,
+        "monterey_flank": monterey_flank_transect,
+    }
+    factory = named.get(key.lower())
+    if factory is not None:
+        return factory()
+    if ".npz:" in key:
+        return _grid_cut(key)
+    return load_csv(key)
+
+
+def _grid_cut(spec: str) -> Seabed:
+    """``GRID.npz:X0,Y0:X1,Y1`` -> the 1 m bilinear transect (see :func:`resolve_seabed`)."""
+    path_text, _, rest = spec.rpartition(".npz:")
+    path = Path(path_text + ".npz")
+    parts = rest.split(":")
+    usage = "expected GRID.npz:X0,Y0:X1,Y1 (grid-local metres)"
+    if len(parts) != 2:
+        raise SeabedError(f"seabed {spec!r}: {usage}")
+    points = []
+    for part in parts:
+        xy = part.split(",")
+        if len(xy) != 2:
+            raise SeabedError(f"seabed {spec!r}: {usage}")
+        try:
+            points.append((float(xy[0]), float(xy[1])))
+        except ValueError:
+            raise SeabedError(f"seabed {spec!r}: {part!r} is not two numbers; {usage}"
+                              ) from None
+    if not path.exists() and len(path.parts) == 1:
+        path = bathymetry_dir() / path
+    grid = load_grid(path)
+    name = f"{path.stem}:{parts[0]}:{parts[1]}"
+    return cut_transect(grid, points[0], points[1], 1.0, name=name)

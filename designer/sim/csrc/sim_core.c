@@ -1,0 +1,166 @@
+/* bottomfollow closed-loop simulation core (designer/sim/csrc/sim_core.c).
+   Plant RK4 at dt_plant, controller at dt_control (ZOH), altimeter every
+   n_alt control steps. Mirrors run_python() operation by operation. */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "baselines.h"
+#include "plants.h"
+#include "sim_common.h"
+#if BF_HAVE_REGULATOR
+#include "bf_controller.h"
+#endif
+
+#include "sim_layout.h"
+
+/* ----------------------------------------------------------- metrics */
+static void acc(double *M, const double *P, double t, double e, double alt, double th,
+                double z)
+{
+    double dtp = P[P_dt_plant], ath = fabs(th);
+    if (t >= P[P_t_ss] - 1e-9) {
+        if (M[M_in_win] > 0.0) {
+            double ep = M[M_e_prev];
+            M[M_sum_e2] += 0.5 * dtp * (ep * ep + e * e);
+            M[M_sum_e] += 0.5 * dtp * (ep + e);
+        } else {
+            M[M_in_win] = 1.0;
+            M[M_t_win0] = t;
+        }
+        M[M_e_prev] = e;
+        M[M_n_win] += 1.0;
+        if (fabs(e) > M[M_max_e]) M[M_max_e] = fabs(e);
+        if (alt < M[M_alt_min_ss]) M[M_alt_min_ss] = alt;
+        if (ath > M[M_th_max_ss]) M[M_th_max_ss] = ath;
+        if (t >= P[P_t_end] - 1e-9 && fabs(e) > M[M_e_end_max]) M[M_e_end_max] = fabs(e);
+    }
+    if (alt < M[M_alt_min]) M[M_alt_min] = alt;
+    if (ath > M[M_th_max]) M[M_th_max] = ath;
+    if (z < M[M_z_min]) M[M_z_min] = z;
+    if (alt <= 0.0 && M[M_contact] == 0.0) {
+        M[M_contact] = 1.0;
+        M[M_t_contact] = t;
+    }
+}
+
+int sim_abi_version(void) { return SIM_ABI; }
+int sim_has_regulator(void) { return BF_HAVE_REGULATOR; }
+
+/* Run one simulation. Returns 0, or -1 for an unknown controller kind. */
+int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
+            const double *noise_depth, const double *alt_add, const double *cp,
+            double *M, double *log, long log_rows)
+{
+    plant_t pl;
+    seabed_t sb;
+    long n_ctrl = (long)P[P_n_ctrl], n_sub = (long)P[P_n_sub], n_alt = (long)P[P_n_alt];
+    long log_every = (long)P[P_log_every], k, j, n_plant = 0, row = 0;
+    double dtp = P[P_dt_plant], h_d = P[P_h_d], z_abort = P[P_z_abort];
+    double q_sat = P[P_q_max] * (1.0 - 1e-12);
+    double s[6], alt = NAN, u_ref = 0.0, q_ref = 0.0, zs, dlo[3], dhi[3];
+    double fh = 1.0 / (double)P[P_n_sub];
+    int kind = (int)P[P_ctrl], diverged = 0, i;
+    int plant6 = P[P_plant] != 0.0;
+    const double *sp = P + P_sd_M00;
+    double s6[NS6];
+    simple_state_t cs;
+    pid_state_t cpid;
+#if BF_HAVE_REGULATOR
+    bf_controller creg;
+#endif
+    pl.mu = P[P_m_u]; pl.mw = P[P_m_w]; pl.Zw = P[P_Z_w]; pl.Zww = P[P_Z_ww];
+    pl.lu = P[P_lambda_u]; pl.lq = P[P_lambda_q]; pl.dist = dist;
+    pl.has_dist = P[P_has_dist] != 0.0;
+    sb.kind = (int)P[P_seabed_kind]; sb.mean = P[P_sb_mean]; sb.amp = P[P_sb_amp];
+    sb.k = P[P_sb_k]; sb.phase = P[P_sb_phase]; sb.dx = P[P_sb_dx]; sb.d = sbarr; sb.n = sb_n;
+    s[0] = P[P_x0]; s[1] = P[P_z0]; s[2] = P[P_w0]; s[3] = P[P_th0]; s[4] = P[P_u0];
+    s[5] = P[P_q0];
+    if (plant6) {
+        sixdof_init(sp, P, s6);
+        (void)sixdof_view(s6, s);
+    }
+    memset(&cs, 0, sizeof cs);
+    memset(&cpid, 0, sizeof cpid);
+#if BF_HAVE_REGULATOR
+    memset(&creg, 0, sizeof creg);
+#endif
+    if (kind < 0 || kind > 2) return -1;
+#if !BF_HAVE_REGULATOR
+    if (kind == 0) return -1;
+#endif
+    for (i = 0; i < M_COUNT; ++i) M[i] = 0.0;
+    M[M_alt_min] = INFINITY; M[M_alt_min_ss] = INFINITY; M[M_t_contact] = -1.0;
+    M[M_z_min] = INFINITY;
+    zs = seabed_depth(&sb, s[0]);
+    acc(M, P, 0.0, zs - h_d - s[1], zs - s[1], s[3], s[1]);
+    plant_dist_all(&pl, 0.0, dhi);
+    for (k = 0; k < n_ctrl; ++k) {
+        double tk = (double)(k * n_sub) * dtp;
+        double depth = s[1] + noise_depth[k];
+        int fresh = (k % n_alt) == 0, flags = 0;
+        double q_last = q_ref;
+        for (i = 0; i < 3; ++i) dlo[i] = dhi[i];
+        plant_dist_all(&pl, (double)((k + 1) * n_sub) * dtp, dhi);
+        if (fresh) alt = seabed_depth(&sb, s[0]) - s[1] + alt_add[k / n_alt];
+        cpid.theta = s[3];
+        if (kind == 1) {
+            if (k == 0) simple_init(&cs, cp, depth, alt);
+            flags = simple_step(&cs, cp, depth, alt, fresh, &u_ref, &q_ref);
+        } else if (kind == 2) {
+            if (k == 0) pid_init(&cpid, cp, depth, alt);
+            flags = pid_step(&cpid, cp, depth, alt, fresh, &u_ref, &q_ref);
+        }
+#if BF_HAVE_REGULATOR
+        else {
+            bf_real ur_ = 0, qr_ = 0;
+            if (k == 0) bf_init(&creg, (bf_real)depth, (bf_real)alt);
+            flags = bf_step(&creg, (bf_real)depth, (bf_real)alt, fresh, &ur_, &qr_);
+            u_ref = (double)ur_;
+            q_ref = (double)qr_;
+        }
+#endif
+        if (k > 0 && tk >= P[P_t_ss] - 1e-9) {
+            M[M_sum_dq] += fabs(q_ref - q_last);
+            M[M_n_dq] += 1.0;
+        }
+        M[M_flags_or] = (double)((long)M[M_flags_or] | (long)flags);
+        if (fabs(q_ref) >= q_sat) M[M_n_qsat] += 1.0;
+        if (log_every > 0 && k % log_every == 0 && row < log_rows) {
+            double *r = log + row * LOG_NCOL;
+            zs = seabed_depth(&sb, s[0]);
+            r[0] = tk; for (i = 0; i < 6; ++i) r[1 + i] = s[i];
+            r[7] = u_ref; r[8] = q_ref; r[9] = zs; r[10] = zs - h_d - s[1];
+            r[11] = depth; r[12] = fresh ? alt : NAN; r[13] = (double)flags;
+            r[14] = kind == 1 ? cs.zs : (kind == 2 ? cpid.zs : NAN);
+#if BF_HAVE_REGULATOR
+            if (kind == 0) r[14] = (double)bf_seabed_estimate(&creg);
+#endif
+            ++row;
+        }
+        for (j = 0; j < n_sub; ++j) {
+            double t;
+            int ok6 = 1;
+            if (plant6) {
+                sixdof_rk4(sp, dtp, s6, u_ref, q_ref, dlo, dhi, (double)j * fh, fh);
+                ok6 = sixdof_view(s6, s);
+            } else {
+                plant_rk4(&pl, dtp, s, u_ref, q_ref, dlo, dhi, (double)j * fh, fh);
+            }
+            ++n_plant;
+            t = (double)n_plant * dtp;
+            if (!ok6 || !(isfinite(s[0]) && isfinite(s[1]) && isfinite(s[2]) && isfinite(s[3])
+                  && isfinite(s[4]) && isfinite(s[5])) || fabs(s[1]) > z_abort) {
+                diverged = 1;
+                break;
+            }
+            zs = seabed_depth(&sb, s[0]);
+            acc(M, P, t, zs - h_d - s[1], zs - s[1], s[3], s[1]);
+        }
+        if (diverged) { M[M_diverged] = 1.0; break; }
+    }
+    M[M_t_reached] = (double)n_plant * dtp;
+    M[M_x_final] = s[0];
+    M[M_n_steps] = (double)n_plant;
+    return (int)row;
+}

@@ -1,0 +1,95 @@
+"""The closed loop in Python, one plant step at a time (twin of ``csrc/sim_core.c``)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from bottomfollow.designer.sim.layout import LOG_COLUMNS, M_FIELDS, M, P
+from bottomfollow.designer.sim.metrics import _acc, _acc_init
+from bottomfollow.designer.sim.plants import _PyPlant
+from bottomfollow.designer.sim.runspec import RunSpec
+from bottomfollow.designer.sim.scenario import SimulationError
+
+
+def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The loop in Python with any controller object (``init``/``step``; see module doc).
+
+    Returns the metric accumulators and the log (rows x ``LOG_COLUMNS``).
+
+    Raises
+    ------
+    SimulationError
+        For the 6-DOF plant, which only the C core has.
+    """
+    Pv = spec.P
+    if Pv[P["plant"]] != 0.0:
+        raise SimulationError("the 6-DOF plant runs on the C back end")
+    plant = _PyPlant(spec)
+    n_ctrl, n_sub, n_alt = (int(Pv[P[k]]) for k in ("n_ctrl", "n_sub", "n_alt"))
+    log_every = int(Pv[P["log_every"]])
+    dtp = float(Pv[P["dt_plant"]])
+    h_d = float(Pv[P["h_d"]])
+    z_abort = float(Pv[P["z_abort"]])
+    q_sat = float(Pv[P["q_max"]]) * (1.0 - 1e-12)
+    s = [float(Pv[P[k]]) for k in ("x0", "z0", "w0", "th0", "u0", "q0")]
+    Mv = [0.0] * len(M_FIELDS)
+    _acc_init(Mv, Pv)
+    zs0 = plant.seabed(s[0])
+    _acc(Mv, Pv, 0.0, zs0 - h_d - s[1], zs0 - s[1], s[3], s[1])
+    dhi = plant.dist(0.0)
+    fh = 1.0 / float(Pv[P["n_sub"]])
+    rows: list[list[float]] = []
+    uses_pitch = bool(getattr(controller, "uses_pitch", False))
+    alt = math.nan
+    n_plant = 0
+    u_ref = q_ref = 0.0
+    diverged = False
+    for k in range(n_ctrl):
+        tk = (k * n_sub) * dtp
+        dlo = dhi
+        dhi = plant.dist(((k + 1) * n_sub) * dtp)
+        depth = s[1] + float(spec.noise_depth[k])
+        fresh = 1 if k % n_alt == 0 else 0
+        if fresh:
+            alt = plant.seabed(s[0]) - s[1] + float(spec.alt_add[k // n_alt])
+        if uses_pitch:
+            controller.set_pitch(s[3])
+        if k == 0:
+            controller.init(depth, alt)
+        out = controller.step(depth, alt, fresh)
+        q_last = q_ref
+        u_ref, q_ref = float(out[0]), float(out[1])
+        flags = int(out[2]) if len(out) > 2 else 0
+        if k > 0 and tk >= Pv[P["t_ss"]] - 1e-9:
+            Mv[M["sum_dq"]] += abs(q_ref - q_last)
+            Mv[M["n_dq"]] += 1.0
+        Mv[M["flags_or"]] = float(int(Mv[M["flags_or"]]) | flags)
+        if abs(q_ref) >= q_sat:
+            Mv[M["n_qsat"]] += 1.0
+        if log_every and k % log_every == 0:
+            zs = plant.seabed(s[0])
+            est = controller.seabed_estimate() if hasattr(controller, "seabed_estimate") \
+                else math.nan
+            rows.append([tk, s[0], s[1], s[2], s[3], s[4], s[5], u_ref, q_ref, zs,
+                         zs - h_d - s[1], depth, alt if fresh else math.nan, float(flags),
+                         float(est)])
+        for j in range(n_sub):
+            s = plant.rk4(dtp, s, u_ref, q_ref, dlo, dhi, j * fh, fh)
+            n_plant += 1
+            t = n_plant * dtp
+            if not all(math.isfinite(v) for v in s) or abs(s[1]) > z_abort:
+                diverged = True
+                break
+            zs = plant.seabed(s[0])
+            _acc(Mv, Pv, t, zs - h_d - s[1], zs - s[1], s[3], s[1])
+        if diverged:
+            Mv[M["diverged"]] = 1.0
+            break
+    Mv[M["t_reached"]] = n_plant * dtp
+    Mv[M["x_final"]] = s[0]
+    Mv[M["n_steps"]] = float(n_plant)
+    log = np.array(rows, dtype=float).reshape(-1, len(LOG_COLUMNS))
+    return np.array(Mv), log
