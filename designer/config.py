@@ -17,6 +17,7 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from enum import Enum, StrEnum
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -37,15 +38,15 @@ class CollocationMethod(StrEnum):
         N = 1 only. The exo-system flow of eq. (6) is a rotation, so eq. (10)
         decouples into one periodic problem per circle ``|xi_osc| = r``. Each
         half-period is split at the zeros of ``pi_w`` (the kink of ``w|w|``,
-        NOTES item 14) and collocated with Chebyshev-Lobatto points; the
+        design notes, item 14) and collocated with Chebyshev-Lobatto points; the
         circles are Chebyshev points in ``r``. Spectrally accurate.
     CHEBYSHEV
         Tensor-product Chebyshev-Lobatto collocation over the oscillating
-        coordinates ``(xi_1 .. xi_2N)`` (NOTES items 4-5). Any ``N``;
+        coordinates ``(xi_1 .. xi_2N)`` (design notes, items 4-5). Any ``N``;
         algebraic convergence because of the kink.
     PAPER
         The paper's product Lagrange basis, eq. (15), on the same tensor grid,
-        kept for comparison (badly conditioned, NOTES item 5).
+        kept for comparison (badly conditioned, design notes, item 5).
     """
 
     ORBIT = "orbit"
@@ -524,7 +525,8 @@ def validate(cfg: Config) -> None:
     if v.Z_ww > 0:
         raise ConfigError("vehicle.Z_ww", f"quadratic damping must be <= 0, got {v.Z_ww:g}")
     if abs(v.m_w - v.m_u) < 1e-9:
-        raise ConfigError("vehicle.Z_wdot", "m_u = m_w makes the zero dynamics singular (NOTES 7)")
+        raise ConfigError("vehicle.Z_wdot",
+                          "m_u = m_w makes the zero dynamics singular (design notes, item 7)")
     _positive("mission.V_d", cfg.mission.V_d)
     _positive("mission.h_d", cfg.mission.h_d)
     lim = cfg.limits
@@ -625,8 +627,20 @@ def default_config() -> Config:
     return cfg
 
 
+def shipped_examples() -> list[str]:
+    """Names of the example configurations shipped with the package (``paper_real``, ...)."""
+    root = resources.files("bottomfollow.examples")
+    return sorted(f.name.removesuffix(".toml") for f in root.iterdir()
+                  if f.name.endswith(".toml"))
+
+
 def load_config(path: str | Path | None) -> Config:
     """Read and validate a TOML configuration; ``None`` gives :func:`default_config`.
+
+    ``path`` is a file, or the name of a shipped example without folder or
+    suffix (:func:`shipped_examples`: ``paper_real``, ``paper_sinusoid``,
+    ``real_seabed``), so that an installed package works from any folder. A
+    file of that name in the current folder wins over the example.
 
     Raises
     ------
@@ -636,12 +650,24 @@ def load_config(path: str | Path | None) -> Config:
     if path is None:
         return default_config()
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError("config", f"file not found: {p}")
+    if p.is_file():
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError("config", f"cannot read {p}: {exc}") from None
+        return _parse(text, str(p), p.stem)
+    name = str(path)
+    if name in shipped_examples():
+        text = (resources.files("bottomfollow.examples") / f"{name}.toml").read_text(
+            encoding="utf-8")
+        return _parse(text, f"shipped example {name}", name)
+    raise ConfigError("config", f"{p}: file not found, and not a shipped example (one of "
+                      f"{', '.join(shipped_examples())})")
+
+
+def _parse(text: str, where: str, name: str) -> Config:
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError("config", f"cannot read {p}: {exc}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("config", f"{p} is not valid TOML: {exc}") from None
-    return from_dict(data, name=p.stem)
+        raise ConfigError("config", f"{where} is not valid TOML: {exc}") from None
+    return from_dict(data, name=name)

@@ -87,7 +87,7 @@ def paper() -> Design:
 
 @pytest.fixture(scope="module")
 def sinus() -> Design:
-    """``examples/paper_sinusoid.toml``: N = 1, T_x = 2 pi / 0.2 (NOTES item 3)."""
+    """``examples/paper_sinusoid.toml``: N = 1, T_x = 2 pi / 0.2 (design notes, item 3)."""
     return run_design(load_config(ROOT / "examples" / "paper_sinusoid.toml"))
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -22,10 +23,11 @@ import pytest
 from bottomfollow.designer import sim as S
 from bottomfollow.designer.cli import main
 from bottomfollow.designer.config import ConfigError, default_config
+from bottomfollow.designer.sim import dask as sim_dask
 
 ROOT = Path(__file__).resolve().parents[1]
 CFG = default_config()
-HAVE_CC = S.shutil.which("cc") is not None or S.shutil.which("gcc") is not None
+HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
 
 distributed = pytest.importorskip(
     "distributed", reason="dask.distributed is not installed (pip install 'dask[distributed]')")
@@ -155,4 +157,4 @@ def test_dask_not_installed(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_worker_with_another_core_refuses() -> None:
     """A worker whose simulation core differs from the client's fails, not computes garbage."""
     with pytest.raises(S.SimulationError, match="another version"):
-        S._mc_dask_worker((None, "0" * 64, [], 0.5))
+        sim_dask._mc_dask_worker((None, "0" * 64, [], 0.5))

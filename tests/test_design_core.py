@@ -40,7 +40,7 @@ def default_design():  # type: ignore[no-untyped-def]
 
 
 def test_eigenvalue_oracles(default_design) -> None:  # type: ignore[no-untyped-def]
-    """NOTES item 2: Table 2 gains with Table 1 give these spectra."""
+    """design notes, item 2: Table 2 gains with Table 1 give these spectra."""
     eK = np.sort_complex(np.linalg.eigvals(default_design.gains.A_K))
     oK = np.sort_complex(np.array([-13.551, -0.1989 + 0.1827j, -0.1989 - 0.1827j]))
     np.testing.assert_allclose(eK, oK, atol=1e-3)
@@ -318,7 +318,7 @@ def test_ipopt_fallback_when_newton_fails() -> None:
 
 
 def test_continuation_converges_on_fine_sinusoid_grid() -> None:
-    """NOTES item 6: Newton from zero fails for the sinusoid at 21 points per
+    """design notes, item 6: Newton from zero fails for the sinusoid at 21 points per
     axis; the amplitude continuation converges there."""
     cfg = load_config(EXAMPLES / "paper_sinusoid.toml")
     cfg = _coll(cfg, method=CollocationMethod.CHEBYSHEV, n_points=21)

@@ -44,7 +44,7 @@ def test_defaults_are_fossens_remus100_numbers() -> None:
     for name in ("I_x", "I_y", "I_z", "Y_vdot", "K_pdot", "M_qdot", "N_rdot", "C_d_2d",
                  "thrust_max", "k_Q"):
         assert getattr(d, name) == pytest.approx(ref[name], rel=2e-5), name
-    assert d.M_qdot == pytest.approx(-3.43, abs=0.005)  # NOTES item 13
+    assert d.M_qdot == pytest.approx(-3.43, abs=0.005)  # design notes, item 13
     # Table 1 terms come from the vehicle: M33 = m - Z_wdot = m_w, M11 = m_u
     M = X.mass_matrix(d, CFG.vehicle)
     assert M[0, 0] == pytest.approx(CFG.vehicle.m_u) and M[2, 2] == pytest.approx(CFG.vehicle.m_w)

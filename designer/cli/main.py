@@ -1,4 +1,4 @@
-"""The ``bottomfollow`` command line (``../shared/docs/interfaces.md``).
+"""The ``bottomfollow`` command line (``docs/interfaces.md``).
 
 Exit codes: 0 success, 2 bad usage or invalid input (one line naming the
 field, no traceback), 1 a failed computation. Output folders are written to
@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from bottomfollow import __version__
 from bottomfollow.designer.cli import paper as paper_cmd
 from bottomfollow.designer.cli import sim as sim_cmd
 from bottomfollow.designer.cli.output import OutputDirError, check_output_dir, write_output_dir
@@ -88,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     p = _Parser(prog="bottomfollow", description="Design, simulate and generate the "
                 "bottom-following output regulator of a small AUV.")
+    p.add_argument("--version", action="version", version=f"bottomfollow {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     d = sub.add_parser("design", help="full design: regulator table, gains, stability, C code",
                        description="Full design. With no CONFIG, the paper's configuration "

@@ -1,4 +1,4 @@
-"""``bottomfollow simulate`` and ``bottomfollow montecarlo`` (``interfaces.md``).
+"""``bottomfollow simulate`` and ``bottomfollow montecarlo`` (``docs/interfaces.md``).
 
 :func:`register` adds both subcommands to the lead's parser
 (:mod:`designer.cli`). Each handler returns the exit code (0). Bad input
@@ -192,6 +192,8 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         raise ConfigError("--spread", f"must be in [0, 1), got {spread!r}")
     res = monte_carlo(cfg, seabed, runs, seed, controller, opts, design=design,
                       workers=workers, spread=spread, dask=dask)
+    for w in res.warnings:
+        print(f"warning: {w}", file=sys.stderr)
     if getattr(args, "json", False):
         out = res.to_json()
         out["plant"] = _plant_name(args)

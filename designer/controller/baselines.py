@@ -12,7 +12,7 @@ generated ``bf_controller.c``):
     measured seabed depth ``z_s = depth + altitude`` (held between altimeter
     samples). ``u_r`` from eq. (13). Same gains ``K``, ``L1`` (first column),
     the same saturations ``|u_r| <= u_max``, ``|q_r| <= q_max``, and the same
-    backward-Euler discretisation (NOTES item 10).
+    backward-Euler discretisation (design notes, item 10).
 
 ``pid``
     A conventional successive-loop altitude hold, the baseline a user would

@@ -16,7 +16,7 @@ The discrete-time controller (one call per control period ``dt``)
 ------------------------------------------------------------------
 Signals: ``depth`` (m, positive down), ``altitude`` (m above the seabed),
 ``altitude_fresh``. The controller's depth channel is ``z_c = depth + h_d``
-(NOTES: after eq. 7 ``z`` means ``z + h_d``) and its seabed channel is
+(design notes, Conventions: after eq. 7 ``z`` means ``z + h_d``) and its seabed channel is
 ``z_s = depth + altitude``.
 
 1. Depth is valid iff finite and ``|depth| <= depth_max``. If not, the vehicle

@@ -1,6 +1,6 @@
 """Controller and observer gains (Section 3, Step 2; Algorithm 1, step 2).
 
-Signs follow the paper (NOTES "Feedback sign"): ``q_r = ... + K (eta1 - pi)``
+Signs follow the paper (design notes, Conventions): ``q_r = ... + K (eta1 - pi)``
 with ``A_K = A_p + B_p K`` Hurwitz, and observers with ``- L (y - C eta)`` so
 that ``A_L = A + L C`` (eq. 12) is Hurwitz. ``control.lqr`` returns ``G`` for
 ``u = -G x``; the paper's gains are its negatives.

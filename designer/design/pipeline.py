@@ -3,7 +3,7 @@
 ``run_design(cfg)`` builds the model, the gains, solves the regulator
 equations, measures their residuals, runs the stability analysis and returns
 a :class:`Design`; ``Design.to_json()`` is ``design.json``
-(``../shared/docs/interfaces.md``).
+(``docs/interfaces.md``).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Stability analysis of Section 4: the linearised closed loop (19) and ``lambda*``.
 
-NOTES item 8: the blocks of eq. (20) are not transcribed. The closed loop is
+design notes, item 8: the blocks of eq. (20) are not transcribed. The closed loop is
 written from first principles (plant (1)-(2) with ``u = u_r + u~``,
 ``q = q_r + q~``; observers (11a, b) with noisy measurements ``y_m + b_y``;
 first-order autopilots (18); exo-system (6)), linearised with CasADi's exact

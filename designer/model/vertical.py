@@ -1,6 +1,6 @@
 """Symbolic vertical-plane model and exo-system (paper, Section 2 and eq. 6-9).
 
-Conventions (NOTES.md): NED vertical plane, ``z`` depth positive down,
+Conventions (design notes, Conventions): NED vertical plane, ``z`` depth positive down,
 ``theta`` pitch positive nose up, ``w`` heave velocity positive down.
 Plant state ``x_p = [z, w, theta]``; after eq. (7) the controller's depth
 channel is ``z + h_d``.

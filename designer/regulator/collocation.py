@@ -3,7 +3,7 @@
 Unknowns are the mappings ``pi_w(xi)``, ``pi_theta(xi)``, ``alpha_q(xi)``;
 ``pi_z = F xi`` is exact (last line of eq. 10). Because ``S`` has a zero first
 row and column and ``f_p`` does not depend on ``z``, the mappings do not
-depend on ``xi_0`` (NOTES item 4): they are functions of the oscillating
+depend on ``xi_0`` (design notes, item 4): they are functions of the oscillating
 coordinates ``xi_osc = (xi_1 .. xi_2N)`` only. With the eq. (10) right-hand
 sides written out::
 
@@ -12,7 +12,7 @@ sides written out::
                           + m_u/m_w (V_d / cos(pi_th) - pi_w tan(pi_th)) alpha (10b)
     dpi_th/dxi S xi     = alpha                                               (10c)
 
-(NOTES erratum 1: ``m_u/m_w``.) Three discretisations are offered, see
+(design notes, item 1: ``m_u/m_w``.) Three discretisations are offered, see
 :class:`designer.config.CollocationMethod`. Every one yields a
 :class:`RegulatorTable` (the lookup table the C controller interpolates) and
 is judged by the same residual of eq. (10), measured on the table's own
@@ -299,7 +299,7 @@ def _orbit_circle_equations(cfg: Config, omega: float, s: np.ndarray) -> tuple[A
     with anti-periodic ends suffices. ``phi1`` is an unknown fixed by
     ``pi_w(phi1) = 0``: the half-period starts at a zero of ``pi_w``, so the
     kink of ``w|w|`` lies on the element ends and the solution is smooth
-    inside (NOTES item 14). Eq. (10a) and (10c) hold at every node; (10b) at
+    inside (design notes, item 14). Eq. (10a) and (10c) hold at every node; (10b) at
     the interior nodes; the ends carry the anti-periodic conditions on
     ``pi_theta`` and ``alpha_q`` (continuity of the second-order zero dynamics).
     """
@@ -587,7 +587,7 @@ def solve_paper(cfg: Config, model: Model) -> RegulatorTable:
     """The paper's product basis, eq. (15), for comparison.
 
     Eq. (15) is cardinal only if all points differ in every coordinate
-    (NOTES item 5), so the points are a scrambled-free Halton set in the box
+    (design notes, item 5), so the points are a scrambled-free Halton set in the box
     rather than a tensor grid. Each ``l_k`` contains the factor
     ``prod_j (xi_j - xi_j^[i])`` for every other point ``i``, a zero of order
     ``2N >= 2``, so its gradient vanishes at every other point: the derivative

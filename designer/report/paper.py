@@ -5,14 +5,14 @@ returns every output file (``report.md``, ``tables.json`` and the PNG
 figures) as a ``{name: str | bytes}`` dict; nothing is written here (the CLI
 writes the folder atomically).
 
-Choices (see ``../shared/paper/NOTES.md``):
+Choices (see the project's design notes, ``docs/design-notes.md``):
 
 * The sinusoid uses ``examples/paper_sinusoid.toml`` (``N = 1``,
-  ``T_x = 2 pi / 0.2``, NOTES item 3); the real transects use
+  ``T_x = 2 pi / 0.2``, design notes, item 3); the real transects use
   ``examples/paper_real.toml`` (``T_x = 100``, Table 2 gains) and
   ``examples/real_seabed.toml`` (the same with the seabed observer poles
   placed, ``gains.L2_poles``).
-* ``e_ss_2 = sqrt(int e^2 dt)`` over ``[t_ss, t_f]`` (NOTES item 12); the RMS
+* ``e_ss_2 = sqrt(int e^2 dt)`` over ``[t_ss, t_f]`` (design notes, item 12); the RMS
   is reported beside it.
 * Fig. 3's closed-loop curve is the seabed observer's output ``F eta2``
   (``bf_seabed_estimate``, log column ``z_s_est``).
@@ -49,7 +49,7 @@ from bottomfollow.designer.sim.sixdof import SixDofParams
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
-#: NOTES item 2 oracles.
+#: design notes, item 2 oracles.
 ORACLE_EIG_A_K = [complex(-13.551, 0), complex(-0.1989, 0.1827), complex(-0.1989, -0.1827)]
 ORACLE_EIG_A_L = [complex(-2.0282, 0.5568), complex(-2.0282, -0.5568), complex(-1.7819, 0),
                   complex(-0.03192, 0), complex(-0.00903, 0.01183), complex(-0.00903, -0.01183)]
@@ -134,7 +134,7 @@ def table2(cfg: Config, d: Design, d_lqr: Design) -> tuple[dict[str, Any], str]:
           "| | K | L1 | L2 | eig(A_K) | eig(A_L) |", "|---|---|---|---|---|---|",
           f"| ours, `given` (= paper Table 2) | {g(j, 'K')} | {g(j, 'L1')} | {g(j, 'L2')} | "
           f"{_eig_str(j['eig_A_K'])} | {_eig_str(j['eig_A_L'])} |",
-          "| NOTES item 2 oracle | | | | -13.551, -0.1989 +/- 0.1827j | -2.0282 +/- 0.5568j, "
+          "| design notes, item 2 oracle | | | | -13.551, -0.1989 +/- 0.1827j | -2.0282 +/- 0.5568j, "
           "-1.7819, -0.03192, -0.00903 +/- 0.01183j |",
           f"| ours, `lqr` (unit weights, comparison) | {g(jl, 'K')} | {g(jl, 'L1')} | "
           f"{g(jl, 'L2')} | {_eig_str(jl['eig_A_K'])} | {_eig_str(jl['eig_A_L'])} |", "",
@@ -170,7 +170,7 @@ def table3(runs: dict[str, dict[str, SimResult]]) -> tuple[dict[str, Any], str]:
     some = next(iter(next(iter(runs.values())).values())).metrics
     md.append(f"Window [t_ss, t_f] = [{some['t_ss']:g}, {some['t_f']:g}] s; "
               "e_2 = sqrt(int e^2 dt) over it (m s^0.5), RMS = e_2 / sqrt(t_f - t_ss) (m), "
-              "e_inf = max |e| (m). NOTES item 12: the paper's window/normalisation is "
+              "e_inf = max |e| (m). design notes, item 12: the paper's window/normalisation is "
               "unclear (its e_2 < e_inf on the sinusoid), so compare e_inf first. "
               "Real seabeds: `regulator (Table 2)` is `examples/paper_real.toml`, "
               "`regulator (L2 placed)` is `examples/real_seabed.toml` (seabed observer "
@@ -415,7 +415,7 @@ def fig4(cfg: Config, sb: Seabed, r: SimResult) -> tuple[bytes, str]:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     m = r.metrics
-    cap = (f"{sb.name} transect, z(0) = {lg['z'][0]:.0f} m (NOTES item 11; the seabed is "
+    cap = (f"{sb.name} transect, z(0) = {lg['z'][0]:.0f} m (design notes, item 11; the seabed is "
            f"{float(sb.depth_at(0.0)):.1f} m deep at x = 0), observers started from the "
            f"measurements. e_inf over [{m['t_ss']:g}, {m['t_f']:g}] s = {m['e_ss_inf']:.3f} m, "
            f"minimum altitude {m['altitude_min']:.2f} m.")
@@ -543,7 +543,7 @@ def paper_files(runs: int = 100, seed: int = 3,
         "# Reproduction of the paper's results (`bottomfollow paper`)", "",
         "Paper: *Automatic Bottom-Following for Underwater Robotic Vehicles* "
         "(`shared/paper/bottom_following_paper.md`), read with `NOTES.md`. Configs: "
-        "`examples/paper_sinusoid.toml` (N = 1, T_x = 2 pi/0.2 m, NOTES item 3), "
+        "`examples/paper_sinusoid.toml` (N = 1, T_x = 2 pi/0.2 m, design notes, item 3), "
         "`examples/paper_real.toml` (N = 1, T_x = 100 m, Table 2 gains) and "
         "`examples/real_seabed.toml` (the same with the seabed observer poles placed at "
         "-1, -1.1, -1.2 1/s). Real seabeds: the shipped Bering Strait and Portsmouth "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from bottomfollow.designer.seabed.catalogue import (
@@ -18,6 +19,17 @@ from bottomfollow.designer.seabed.profile import (
     SeabedError,
     sinusoid,
 )
+
+#: The shipped seabeds by their command-line names.
+_NAMED: dict[str, Callable[[], Seabed]] = {
+    "sinusoid": sinusoid,
+    "portsmouth": portsmouth_transect,
+    "bering": bering_transect,
+    "monterey": monterey_canyon_transect,
+    "monterey_flank": monterey_flank_transect,
+}
+#: Names :func:`resolve_seabed` accepts besides files.
+SEABED_NAMES = tuple(_NAMED)
 
 
 def resolve_seabed(spec: str) -> Seabed:
@@ -46,22 +58,17 @@ def resolve_seabed(spec: str) -> Seabed:
     """
     key = spec.strip()
     if not key:
-        raise SeabedError(
-            "seabed: empty specification (use sinusoid, portsmouth, bering, monterey, "
-            "monterey_flank or a CSV path)"
-        )
-    named = {
-        "sinusoid": sinusoid,
-        "portsmouth": portsmouth_transect,
-        "bering": bering_transect,
-        "monterey": monterey_canyon_transect,
-        "monterey_flank": monterey_flank_transect,
-    }
-    factory = named.get(key.lower())
+        raise SeabedError(f"seabed: empty specification (use {', '.join(SEABED_NAMES)}, a CSV "
+                          "path or GRID.npz:X0,Y0:X1,Y1)")
+    factory = _NAMED.get(key.lower())
     if factory is not None:
         return factory()
     if ".npz:" in key:
         return _grid_cut(key)
+    if not Path(key).exists():
+        raise SeabedError(f"{key}: file not found, and not a shipped seabed (one of "
+                          f"{', '.join(SEABED_NAMES)}; or a CSV file x_m,depth_m, or "
+                          "GRID.npz:X0,Y0:X1,Y1)")
     return load_csv(key)
 
 

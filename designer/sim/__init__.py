@@ -36,7 +36,7 @@ depth rate, as here.
 Altitude: ``h = z_s(x) - z``, the *vertical* distance from the vehicle to the
 seabed below it (the echo sounder is taken as pointing straight down in NED).
 
-Multi-rate loop (NOTES item 10): the plant is integrated by RK4 at
+Multi-rate loop (design notes, item 10): the plant is integrated by RK4 at
 ``dt_plant`` (1 ms); the controller runs every ``dt_control`` (10 ms) with a
 zero-order hold on ``(u_ref, q_ref)``; depth is measured at every control
 step; the altimeter gives a sample every ``dt_altimeter`` (100 ms), passed
@@ -58,7 +58,7 @@ All random inputs (noise, dropouts, outliers, disturbance signals) are drawn
 up front with ``numpy.random.default_rng(seed)``, so both back ends see the
 same ones.
 
-Metrics (``interfaces.md``): ``e_ss(t) = z_s(x(t)) - h_d - z(t)`` sampled at
+Metrics (``docs/interfaces.md``): ``e_ss(t) = z_s(x(t)) - h_d - z(t)`` sampled at
 every plant step; the steady-state window is ``[t_ss, t_f]`` (default
 ``t_ss = 0.6 t_f``: the paper's Fig. 5 shows ``[600, 1000]`` s);
 ``e_ss_2 = sqrt(int e^2 dt)`` (trapezoidal rule), ``e_ss_inf = max |e|``,

@@ -27,7 +27,7 @@ class SimResult:
     plant: str = "vertical"
 
     def to_json(self) -> dict[str, Any]:
-        """The ``simulate --json`` object (``interfaces.md`` keys first)."""
+        """The ``simulate --json`` object (``docs/interfaces.md`` keys first)."""
         out = dict(self.metrics)
         out.update({"controller": self.controller, "seabed": self.seabed,
                     "backend": self.backend, "plant": self.plant, "z0": self.z0,

@@ -9,7 +9,7 @@ import os
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -21,7 +21,7 @@ from bottomfollow.designer.sim.controllers import make_controller
 from bottomfollow.designer.sim.core import _mc_worker, build_core
 from bottomfollow.designer.sim.dask import _core_sha, _run_dask, check_dask_address
 from bottomfollow.designer.sim.metrics import _json_clean
-from bottomfollow.designer.sim.run import _resolve
+from bottomfollow.designer.sim.run import _resolve, run_warnings
 from bottomfollow.designer.sim.runspec import build_spec
 from bottomfollow.designer.sim.scenario import SimOptions
 
@@ -73,6 +73,7 @@ class MonteCarloResult:
     vehicles: list[Vehicle]
     backend: str = "processes"
     dask_address: str | None = None
+    warnings: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         """The ``montecarlo --json`` object."""
@@ -94,6 +95,7 @@ class MonteCarloResult:
             "workers": self.workers,
             "backend": self.backend,
             "wall_s": round(self.wall_s, 3),
+            "warnings": list(self.warnings),
         }
         if self.backend == "dask":
             out["dask_address"] = self.dask_address
@@ -148,6 +150,7 @@ def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 
     specs = [build_spec(cfg, sb, controller,
                         dataclasses.replace(o, vehicle=v, seed=int(seeds[i])), setup.params)
              for i, v in enumerate(vehicles)]
+    warnings = run_warnings(cfg, sb, specs[0])
     tol = o.converge_tol if o.converge_tol is not None else 0.5 * cfg.mission.h_d
     show = sys.stderr.isatty() if progress is None else progress
     bar = tqdm(total=runs, desc="montecarlo", unit="run", disable=not show, file=sys.stderr,
@@ -167,7 +170,7 @@ def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 
         per_run = [results[i] for i in range(runs)]
         return MonteCarloResult(runs, seed, controller, sb.name, spread, n_workers,
                                 time.perf_counter() - t0, per_run, vehicles,
-                                backend="dask", dask_address=address)
+                                backend="dask", dask_address=address, warnings=warnings)
     n_workers = min(workers or os.cpu_count() or 1, runs)
     tasks = make_tasks((lib,), n_workers)
     if n_workers == 1:
@@ -185,4 +188,4 @@ def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 
     bar.close()
     per_run = [results[i] for i in range(runs)]
     return MonteCarloResult(runs, seed, controller, sb.name, spread, n_workers,
-                            time.perf_counter() - t0, per_run, vehicles)
+                            time.perf_counter() - t0, per_run, vehicles, warnings=warnings)

@@ -23,7 +23,9 @@ def _resolve(seabed: Seabed | str) -> Seabed:
     return seabed if isinstance(seabed, Seabed) else resolve_seabed(seabed)
 
 
-def _warnings(cfg: Config, sb: Seabed, spec: RunSpec) -> list[str]:
+def run_warnings(cfg: Config, sb: Seabed, spec: RunSpec) -> list[str]:
+    """Warnings about a run that will not mean what the user may think (seabed too short,
+    the sinusoid flown with a design that cannot follow it)."""
     out = []
     t_f = spec.P[P["n_ctrl"]] * spec.P[P["dt_plant"]] * spec.P[P["n_sub"]]
     reach = float(spec.P[P["x0"]]) + cfg.mission.V_d * t_f
@@ -36,7 +38,7 @@ def _warnings(cfg: Config, sb: Seabed, spec: RunSpec) -> list[str]:
             out.append(f"the sinusoid (0.2 rad/m, slopes up to 45 deg) is not a harmonic of "
                        f"T_x = {cfg.exo.T_x:g} m or needs more than the "
                        f"{cfg.limits.theta_max_deg:g} deg pitch envelope; use "
-                       "examples/paper_sinusoid.toml (NOTES item 3)")
+                       "examples/paper_sinusoid.toml (design notes, item 3)")
     return out
 
 
@@ -74,7 +76,8 @@ def simulate(cfg: Config, seabed: Seabed | str, controller: str = "regulator",
     o = options or SimOptions()
     plant = Plant.parse(o.plant)
     if plant is Plant.SIXDOF and backend == "python":
-        raise SimulationError("the 6-DOF plant runs on the C back end")
+        raise ConfigError("--backend", "the 6-DOF plant runs on the C back end only; use "
+                          "--backend c (or auto) with --plant 6dof")
     sb = _resolve(seabed)
     t0 = time.perf_counter()
     warnings: list[str] = []
@@ -92,7 +95,7 @@ def simulate(cfg: Config, seabed: Seabed | str, controller: str = "regulator",
     elif setup.name != controller:
         raise ConfigError("controller", f"setup is for {setup.name!r}, not {controller!r}")
     spec = build_spec(cfg, sb, controller, o, setup.params)
-    warnings += _warnings(cfg, sb, spec)
+    warnings += run_warnings(cfg, sb, spec)
     used = backend
     if backend in ("auto", "c"):
         try:

@@ -16,7 +16,7 @@ from bottomfollow.designer.sim.sixdof import SixDofParams
 CONTROLLERS = ("regulator", "simple", "pid")
 BACKENDS = ("auto", "c", "python")
 
-#: Paper's initial depth for the real seabed (NOTES item 11).
+#: Paper's initial depth for the real seabed (design notes, item 11).
 PAPER_Z0 = 30.0
 
 
@@ -164,7 +164,7 @@ class SimOptions:
 def default_initial_depth(seabed: Seabed, cfg: Config) -> float:
     """Initial depth when the run does not give one.
 
-    The paper starts the real-seabed runs at ``z(0) = 30`` m (NOTES item 11).
+    The paper starts the real-seabed runs at ``z(0) = 30`` m (design notes, item 11).
     That is kept wherever the seabed at the start is at least ``h_d`` below
     30 m; otherwise (the Portsmouth transect is 12-16 m deep, the Monterey
     rims about 30 m) and for the sinusoid (the brief: start near the seabed;

@@ -1,7 +1,7 @@
 """A 6-DOF vehicle plant for the closed-loop simulator (the paper's Section 5 check).
 
 The paper designs in the vertical plane and says its 6-DOF simulation differs
-"almost negligibly"; its 6-DOF model is not given (NOTES item 13). This module
+"almost negligibly"; its 6-DOF model is not given (design notes, item 13). This module
 is that model: Table 1 of the paper for the vertical-plane terms it gives
 (``cfg.vehicle``: m, X_udot, Z_wdot, Z_w, Z_ww) and, for everything else, ONE
 published set: Fossen's REMUS 100 model in the Python Vehicle Simulator,
@@ -112,7 +112,7 @@ class SixDofParams:
     # k' = 0.85065, r44 = 0.3).
     Y_vdot: float = -29.437637    # kg, Fossen: -m k2
     K_pdot: float = -0.033605     # kg m^2, Fossen: -r44 Ix
-    M_qdot: float = -3.426210     # kg m^2, Fossen: -k' Iy (NOTES 13: -3.43)
+    M_qdot: float = -3.426210     # kg m^2, Fossen: -k' Iy (design notes, item 13: -3.43)
     N_rdot: float = -3.426210     # kg m^2, Fossen: -k' Iy
     # Centres: CG below the CO (BG), CB at the CO.
     z_g: float = 0.02             # m, Fossen: r_bg = [0, 0, 0.02]
