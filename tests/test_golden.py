@@ -41,7 +41,8 @@ def test_generated_is_up_to_date(fresh: dict[str, str]) -> None:
                 fromfile=f"generated/{name} (committed)", tofile=f"generated/{name} (fresh)",
                 n=2))[:20000])
     assert not diffs, (
-        "generated/ is out of date; run `BF_UPDATE_GOLDEN=1 python -m pytest tests/test_golden.py`\n" + "\n".join(diffs)
+        "generated/ is out of date; run `BF_UPDATE_GOLDEN=1 python -m pytest "
+        "tests/test_golden.py`\n" + "\n".join(diffs)
     )
 
 

@@ -28,8 +28,8 @@ from bottomfollow.designer.sim import metrics, plants, runspec
 
 CFG = default_config()
 HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
-HAVE_REGULATOR = (importlib.util.find_spec("bottomfollow.codegen.render") is not None
-                  and importlib.util.find_spec("bottomfollow.designer.controller.reference") is not None)
+HAVE_REGULATOR = all(importlib.util.find_spec(m) is not None for m in (
+    "bottomfollow.codegen.render", "bottomfollow.designer.controller.reference"))
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
 
 

@@ -19,6 +19,7 @@ from bottomfollow import __version__
 from bottomfollow.designer.cli import paper as paper_cmd
 from bottomfollow.designer.cli import sim as sim_cmd
 from bottomfollow.designer.cli.output import OutputDirError, check_output_dir, write_output_dir
+from bottomfollow.designer.cli.progress import progress_lines
 from bottomfollow.designer.config import CollocationMethod, Config, ConfigError, load_config
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -31,16 +32,6 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> Any:  # argparse would exit 2 with usage text
         raise UsageError(f"{self.prog}: {message}")
-
-
-def _progress(enabled: bool) -> Callable[[str], None] | None:
-    if not enabled:
-        return None
-
-    def say(msg: str) -> None:
-        print(msg, file=sys.stderr, flush=True)
-
-    return say
 
 
 def design_files(cfg: Config, progress: Callable[[str], None] | None) -> tuple[dict[str, str], Any]:
@@ -64,7 +55,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     """``bottomfollow design [CONFIG] [--out DIR]``."""
     cfg = load_config(args.config)
     check_output_dir(args.out, force=args.force)
-    say = _progress(sys.stderr.isatty() or args.verbose)
+    say = progress_lines(args.verbose)
     files, design = design_files(cfg, say)
     write_output_dir(args.out, files, command="design", force=args.force)
     j = design.to_json()
@@ -98,7 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", default="build/design", help="output folder (default build/design)")
     d.add_argument("--force", action="store_true", help="write into a folder that holds files "
                    "bottomfollow did not write (same-named files are overwritten)")
-    d.add_argument("-v", "--verbose", action="store_true", help="progress per stage on stderr")
+    d.add_argument("-v", "--verbose", action="store_true", help="every progress message on "
+                   "stderr (default: on a terminal; otherwise one line per stage)")
     d.set_defaults(func=cmd_design)
     for mod in (sim_cmd, paper_cmd):
         mod.register(sub)

@@ -8,12 +8,12 @@ the handler writes ``report.md``, ``tables.json`` and four PNG figures into
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from bottomfollow.designer.cli.output import check_output_dir, write_output_dir
+from bottomfollow.designer.cli.progress import progress_lines
 from bottomfollow.designer.config import ConfigError
 
 
@@ -41,13 +41,9 @@ def cmd_paper(args: argparse.Namespace) -> int:
     if runs < 1:
         raise ConfigError("--runs", f"must be an integer >= 1, got {runs}")
     check_output_dir(args.out, force=args.force)
-    verbose = bool(getattr(args, "verbose", False)) or sys.stderr.isatty()
-
-    def say(msg: str) -> None:
-        print(msg, file=sys.stderr, flush=True)
-
+    say = progress_lines(bool(getattr(args, "verbose", False)))
     t0 = time.perf_counter()
-    files = paper_files(runs=runs, seed=int(args.seed), progress=say if verbose else None)
+    files = paper_files(runs=runs, seed=int(args.seed), progress=say)
     out = Path(args.out)
     write_output_dir(out, files, command="paper", force=args.force)
     print(f"bottomfollow paper: wrote {out}/ ({', '.join(sorted(files))}) in "

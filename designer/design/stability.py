@@ -19,6 +19,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import scipy.linalg
+import scipy.optimize
 
 from bottomfollow.designer.config import Config
 from bottomfollow.designer.design.gains import GainSet
@@ -185,7 +186,9 @@ def critical_bandwidth(cl: dict[str, Any], lo: float = 1e-4, hi: float = 1e4) ->
     """Smallest ``lambda = lambda_u = lambda_q`` above which (19a, b) is Hurwitz.
 
     Scans a log grid from ``hi`` down to ``lo`` for the first unstable value,
-    then bisects. Returns ``lo`` if the loop is Hurwitz on the whole range.
+    then finds the crossing of the largest real part of the eigenvalues
+    through zero by Brent's method in ``log(lambda)``. Returns ``lo`` if the
+    loop is Hurwitz on the whole range, ``inf`` if it is not at ``hi``.
     """
     n = cl["n1"] + cl["n2"]
 
@@ -193,20 +196,15 @@ def critical_bandwidth(cl: dict[str, Any], lo: float = 1e-4, hi: float = 1e4) ->
         A = (cl["A0"] + lam * (cl["dA_du"] + cl["dA_dq"]))[:n, :n]
         return float(np.max(np.linalg.eigvals(A).real))
 
-    grid = np.geomspace(hi, lo, 161)
     if worst(hi) >= 0.0:
         return float("inf")
+    grid = np.geomspace(hi, lo, 161)
     prev = hi
     for lam in grid[1:]:
         if worst(lam) >= 0.0:
-            a, b = lam, prev
-            for _ in range(60):
-                mid = np.sqrt(a * b)
-                if worst(mid) >= 0.0:
-                    a = mid
-                else:
-                    b = mid
-            return float(b)
+            root = scipy.optimize.brentq(lambda s: worst(float(np.exp(s))), np.log(lam),
+                                         np.log(prev), xtol=1e-14, rtol=1e-13)
+            return float(np.exp(root))
         prev = lam
     return float(lo)
 

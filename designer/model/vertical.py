@@ -69,7 +69,7 @@ def fp_parameters(cfg: Config) -> list[float]:
             float(v.m_u / v.m_w)]
 
 
-def heave_rhs(w: ca.SX, u: ca.SX, q: ca.SX, p: ca.SX) -> ca.SX:
+def heave_rhs(w: ca.SX, u: ca.SX, q: ca.SX, p: ca.SX | ca.DM) -> ca.SX:
     """Heave acceleration of eq. (2b) with ``tau_e = 0`` (m/s^2).
 
     ``m_w w_dot = m_u u q + Z_w w + Z_{w|w|} w |w|`` (since
@@ -80,19 +80,19 @@ def heave_rhs(w: ca.SX, u: ca.SX, q: ca.SX, p: ca.SX) -> ca.SX:
     return p[3] * u * q + p[1] * w + p[2] * w * ca.fabs(w)
 
 
-def full_expression(x: ca.SX, u: ca.SX, q: ca.SX, p: ca.SX) -> ca.SX:
+def full_expression(x: ca.SX, u: ca.SX, q: ca.SX, p: ca.SX | ca.DM) -> ca.SX:
     """``x_p' = [z', w', theta']`` of eqs. (1b), (2b), (1c) for any surge speed ``u`` (m/s)."""
     w, th = x[1], x[2]
     return ca.vertcat(-u * ca.sin(th) + w * ca.cos(th), heave_rhs(w, u, q, p), q)
 
 
-def surge_reference(x: ca.SX, V_d: ca.SX | float) -> ca.SX:
+def surge_reference(x: ca.SX, V_d: ca.SX | ca.DM | float) -> ca.SX:
     """``u_r = (V_d - w sin theta) / cos theta`` of eq. (4) (and (13) on the estimates), m/s."""
     w, th = x[1], x[2]
     return (V_d - w * ca.sin(th)) / ca.cos(th)
 
 
-def fp_expression(x: ca.SX, q: ca.SX, p: ca.SX) -> ca.SX:
+def fp_expression(x: ca.SX, q: ca.SX, p: ca.SX | ca.DM) -> ca.SX:
     """The reduced plant ``f_p(x_p, q)`` of eq. (7): eqs. (1b, 2b, 1c) with ``u = u_r`` of (4).
 
     This is the only definition of the design model: :func:`build_model` (the

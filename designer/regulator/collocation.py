@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
+from scipy.stats import qmc
 
 from bottomfollow.designer.config import CollocationMethod, Config
 from bottomfollow.designer.model import Model
@@ -627,17 +628,11 @@ def solve_paper(cfg: Config, model: Model) -> RegulatorTable:
 
 
 def _halton(n: int, d: int) -> np.ndarray:
-    primes = [2, 3, 5, 7, 11, 13, 17, 19][:d]
-    out = np.empty((n, d))
-    for j, b in enumerate(primes):
-        for i in range(n):
-            f, k, x = 1.0, i + 1, 0.0
-            while k > 0:
-                f /= b
-                x += f * (k % b)
-                k //= b
-            out[i, j] = x
-    return out
+    """The first ``n`` points of the unscrambled Halton sequence in ``[0, 1)^d``, skipping
+    the origin (``scipy.stats.qmc.Halton``), so that every coordinate differs."""
+    seq = qmc.Halton(d=d, scramble=False)
+    seq.fast_forward(1)
+    return np.asarray(seq.random(n))
 
 
 def _paper_eval(table: RegulatorTable, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -78,7 +78,7 @@ Modules, from the bottom up: :mod:`.scenario` (options), :mod:`.sixdof` (the
 
 from bottomfollow.designer.sim.controllers import ControllerSetup, make_controller
 from bottomfollow.designer.sim.core import build_core, cache_dir, core_source, run_c, sixdof_rhs_c
-from bottomfollow.designer.sim.dask import DASK_SCHEMES, DASK_TIMEOUT_S, check_dask_address
+from bottomfollow.designer.sim.dask import DASK_TIMEOUT_S, check_dask_address
 from bottomfollow.designer.sim.layout import CTRL_KIND, LOG_COLUMNS, M_FIELDS, P_FIELDS, M, P
 from bottomfollow.designer.sim.loop import run_python
 from bottomfollow.designer.sim.metrics import SimResult, finish_metrics
@@ -103,7 +103,7 @@ from bottomfollow.designer.sim.scenario import (
 )
 
 __all__ = [
-    "BACKENDS", "CONTROLLERS", "CTRL_KIND", "DASK_SCHEMES", "DASK_TIMEOUT_S", "LOG_COLUMNS",
+    "BACKENDS", "CONTROLLERS", "CTRL_KIND", "DASK_TIMEOUT_S", "LOG_COLUMNS",
     "MC_PARAMETERS", "M", "M_FIELDS", "P", "PAPER_Z0", "PLANTS", "P_FIELDS", "ControllerSetup",
     "MonteCarloResult", "Plant", "RunSpec", "Scenario", "SimOptions", "SimResult",
     "SimulationError", "build_core", "build_spec", "cache_dir", "check_dask_address",

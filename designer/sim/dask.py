@@ -34,45 +34,55 @@ def _core_sha() -> str:
 
 
 
-#: Schemes of a dask.distributed scheduler address (``distributed.comm``).
-DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+#: The message when dask.distributed is missing.
+DASK_MISSING = ("--dask needs dask.distributed, which is not installed: "
+                "pip install 'dask[distributed]'")
 #: Seconds to wait for the dask scheduler, and then for at least one worker.
 DASK_TIMEOUT_S = 10.0
 
 
 def check_dask_address(address: Any) -> str:
-    """``address`` stripped, if it looks like ``SCHEME://HOST[:PORT]``.
+    """``address`` stripped, if distributed's own parser accepts it as ``SCHEME://HOST:PORT``.
+
+    The scheme must be one of distributed's communication back ends
+    (``distributed.comm.registry.backends``); for network schemes the host
+    and port are parsed by ``distributed.comm.addressing.parse_host_port``.
 
     Raises
     ------
     ConfigError
         (field ``dask``) an empty address, or one without a known scheme, a
         host or a valid port.
+    SimulationError
+        dask.distributed is not installed.
     """
-    from urllib.parse import urlsplit
-
+    try:
+        from distributed.comm.addressing import parse_address, parse_host_port
+        from distributed.comm.registry import backends
+    except ImportError:
+        raise SimulationError(DASK_MISSING) from None
     if not isinstance(address, str) or not address.strip():
         raise ConfigError("dask", f"needs a scheduler address such as tcp://127.0.0.1:8786, "
                           f"got {address!r}")
     addr = address.strip()
     hint = "expected SCHEME://HOST:PORT such as tcp://127.0.0.1:8786"
-    if "://" not in addr:
-        raise ConfigError("dask", f"{addr!r} has no scheme; {hint}")
-    scheme, rest = addr.split("://", 1)
-    if scheme.lower() not in DASK_SCHEMES:
+    try:
+        scheme, loc = parse_address(addr, strict=True)
+    except ValueError:
+        raise ConfigError("dask", f"{addr!r} has no scheme; {hint}") from None
+    if scheme not in backends:
         raise ConfigError("dask", f"{addr!r}: unknown scheme {scheme!r} (one of "
-                          + ", ".join(DASK_SCHEMES) + ")")
-    if scheme.lower() != "inproc":
-        parts = urlsplit(addr)
-        try:
-            port = parts.port
-        except ValueError:
-            raise ConfigError("dask", f"{addr!r}: bad port; {hint}") from None
-        if not parts.hostname or port == 0 or parts.path not in ("", "/") \
-                or parts.query or parts.fragment:
-            raise ConfigError("dask", f"{addr!r}: no host or a malformed address; {hint}")
-    elif not rest:
-        raise ConfigError("dask", f"{addr!r}: no host; {hint}")
+                          + ", ".join(sorted(backends)) + ")")
+    if scheme == "inproc":
+        if not loc:
+            raise ConfigError("dask", f"{addr!r}: no host; {hint}")
+        return addr
+    try:
+        host, port = parse_host_port(loc)
+    except ValueError:
+        raise ConfigError("dask", f"{addr!r}: bad host or port; {hint}") from None
+    if not host or not port:
+        raise ConfigError("dask", f"{addr!r}: no host or port; {hint}")
     return addr
 
 
@@ -89,8 +99,7 @@ def _run_dask(address: str, make_tasks: Callable[[int], list[tuple[Any, ...]]], 
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise SimulationError("--dask needs dask.distributed, which is not installed: "
-                              "pip install 'dask[distributed]'") from None
+        raise SimulationError(DASK_MISSING) from None
     try:
         client = Client(address, timeout=DASK_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
