@@ -30,10 +30,7 @@ LIBM = {
     for s in ("", "f")
 }
 
-_SHIM = """#include "bf_controller.h"
-size_t bf_test_sizeof(void);
-size_t bf_test_sizeof(void) { return sizeof(bf_controller); }
-"""
+_SHIM = (Path(__file__).resolve().parent / "csrc" / "sizeof_shim.c").read_text()
 
 
 def compiler(name: str) -> str | None:
