@@ -210,6 +210,8 @@ def _finite(*vals: Any) -> bool:
 def _ratio(r: float) -> str:
     if not math.isfinite(r):
         return "inf"
+    if r >= 1e4:
+        return f"{r:.1e}"
     return f"{r:.2f}" if r < 10 else f"{r:.0f}"
 
 
@@ -235,7 +237,7 @@ def verdict_agreement(ours: float, paper: float, tol: float, *, subject: str = "
     Verdict
         ``ok`` and the sentence stating the rule.
     """
-    head = f"{subject} {quantity}"
+    head = f"{subject} {quantity}".strip()
     if not _finite(ours):
         return Verdict(False, f"{head} is not finite (the run diverged), so it does NOT "
                               f"reproduce the paper's {paper:g} {unit}")
@@ -315,7 +317,7 @@ def verdict_converged(fractions: Mapping[str, float | bool], *, criterion: str =
         ``ok`` when every fraction is 1.
     """
     vals = {k: float(v) for k, v in fractions.items()}
-    crit = f"; {criterion}" if criterion else ""
+    crit = "; rule: every converged fraction is 1" + (f"; {criterion}" if criterion else "")
     if not vals:
         return Verdict(False, f"NOT a single {what} was run{crit}")
     bad = {k: v for k, v in vals.items() if not (math.isfinite(v) and v >= 1.0)}
@@ -323,8 +325,8 @@ def verdict_converged(fractions: Mapping[str, float | bool], *, criterion: str =
         return Verdict(True, f"every {what} converges (converged fraction 1.00 in all "
                              f"{len(vals)} {rows}{crit})")
     lst = ", ".join(f"{k} ({v:.2f})" for k, v in bad.items())
-    return Verdict(False, f"NOT every {what} converges: the converged fraction is below 1 in "
-                          f"{len(bad)} of {len(vals)} {rows}: {lst}{crit}")
+    return Verdict(False, f"{len(bad)} of {len(vals)} {rows} do NOT converge fully (converged "
+                          f"fraction below 1: {lst}){crit}")
 
 
 def verdict_smooth(q_ref_max: float, q_max: float, sat_fraction: float, *,
@@ -355,9 +357,10 @@ def verdict_smooth(q_ref_max: float, q_max: float, sat_fraction: float, *,
         and, if judged, smooth.
     """
     if not _finite(q_ref_max, sat_fraction):
-        return Verdict(False, "q_ref is NOT finite over the window")
+        return Verdict(False, "the pitch-rate reference q_ref is NOT finite over the window")
     sat = q_ref_max >= (1.0 - 1e-6) * q_max or sat_fraction > 0.0
-    head = (f"q_ref {'is NOT unsaturated' if sat else 'is unsaturated'} (max |q_ref| = "
+    head = (f"the pitch-rate reference q_ref {'is NOT unsaturated' if sat else 'is unsaturated'}"
+            f" (max |q_ref| = "
             f"{q_ref_max:.4f} rad/s {'reaches' if q_ref_max >= (1 - 1e-6) * q_max else '<'} "
             f"q_max = {q_max:g} rad/s, at the limit {100 * sat_fraction:.2f} % of the time; "
             "rule: unsaturated when max |q_ref| < q_max and that share is 0)")
@@ -542,10 +545,14 @@ def table2(cfg: Config, d: Design, d_lqr: Design
                  f"{'is met' if sg_ok else 'is NOT met'} at {lam:g} 1/s and is "
                  f"{_ratio(ls / lc) if _finite(ls, lc) and lc > 0 else 'n/a'} times "
                  "lambda_critical")
+    given = (" (= paper Table 2)" if cfg.gains.mode == GainMode.GIVEN and not cfg.gains.L2_poles
+             and (cfg.gains.K, cfg.gains.L1, cfg.gains.L2) == (TABLE2_K, TABLE2_L1, TABLE2_L2)
+             else "")
     md = [f"## Table 2: gains and closed-loop eigenvalues ({label}, N = {cfg.exo.N}, "
           f"T_x = {cfg.exo.T_x:g} m)", "",
           "| | config | K | L1 | L2 | eig(A_K) | eig(A_L) |", "|---|---|---|---|---|---|---|",
-          f"| ours, `{cfg.gains.mode}` | {label} | {g(j, 'K')} | {g(j, 'L1')} | {g(j, 'L2')} | "
+          f"| ours, `{cfg.gains.mode}`{given} | {label} | {g(j, 'K')} | {g(j, 'L1')} | "
+          f"{g(j, 'L2')} | "
           f"{_eig_str(j['eig_A_K'])} | {_eig_str(j['eig_A_L'])} |",
           "| design notes, item 2 oracle (paper Table 2 gains) | - | | | | "
           "-13.551, -0.1989 +/- 0.1827j | -2.0282 +/- 0.5568j, "
@@ -553,8 +560,8 @@ def table2(cfg: Config, d: Design, d_lqr: Design
           f"| ours, `lqr` (unit weights, comparison) | {label} with gains.mode = lqr | "
           f"{g(jl, 'K')} | {g(jl, 'L1')} | {g(jl, 'L2')} | {_eig_str(jl['eig_A_K'])} | "
           f"{_eig_str(jl['eig_A_L'])} |", "",
-          f"Agreement: {v_eig} (largest absolute distance {max(errK, errL):.1e}; the oracles "
-          f"are quoted to 4-5 significant digits). The slowest mode of A_L is "
+          f"Agreement: {v_eig}. The largest absolute distance is {max(errK, errL):.1e}; the "
+          f"oracles are quoted to 4-5 significant digits. The slowest mode of A_L is "
           f"{_eig_str([slow])} (time constant 1/|Re| = {1 / abs(slow[0]):.0f} s). Regulator "
           f"equations: residual {j['regulator']['residual_collocation']:.1e} at the "
           f"collocation nodes; {v_res}. Stability: {bw}. The LQR gains are not the paper's "
@@ -624,7 +631,8 @@ def table3(runs: dict[str, dict[str, SimResult]], configs: dict[str, dict[str, s
         ssim, psim, SIMPLE_REL_TOL * psim, subject="our simple controller's")
     verdicts["sinusoid_wins"] = verdict_wins(sreg, ssim)
     verdicts["sinusoid_converged"] = verdict_converged(
-        {lab: bool(r["converged"]) for lab, r in sin.items()}, what="sinusoid run", rows="runs")
+        {lab: bool(r["converged"]) for lab, r in sin.items()}, what="sinusoid run", rows="runs",
+        criterion="converged as defined above")
     md += ["", f"Sinusoid ({sin['regulator']['config']}): "
            f"{_cap(str(verdicts['sinusoid_regulator']))}. "
            f"{_cap(str(verdicts['sinusoid_simple']))}. "
@@ -660,7 +668,7 @@ def table3(runs: dict[str, dict[str, SimResult]], configs: dict[str, dict[str, s
         if int(r.metrics.get("flags_or", 0)) & FLAGS["TABLE_CLAMPED"]:
             clamp.append(k)
     md += ["", "Real transects, regulator against the simple controller and the PID "
-           f"altitude hold{tau}. " + ". ".join(_cap(s) for s in lines) + ".",
+           f"altitude hold{tau}. " + ". ".join(f"On {s}" for s in lines) + ".",
            "", f"`{PLACED}` has the smallest e_inf on "
            + (", ".join(wins) if wins else "none of the real transects")
            + (f"; not on {', '.join(k + ' (best: ' + best(k) + ')' for k in real if k not in wins)}"
@@ -741,7 +749,7 @@ def table4(mcs: dict[str, dict[str, dict[str, Any]]], runs: int, seed: int
             v = verdict_wins(per[label]["e_ss_inf"]["mean"], per["simple"]["e_ss_inf"]["mean"],
                              name_a=label, name_b="simple", quantity="mean e_inf")
             verdicts[f"table4_{sbname}_{label}"] = v
-            lines.append(f"{sbname}: {v}")
+            lines.append(f"on {sbname}, {v}")
     pr, ps = PAPER_T4["regulator"]["e_ss_inf"][0], PAPER_T4["simple"]["e_ss_inf"][0]
     md += ["", f"Robustness: {verdicts['table4_converged']}. " + ". ".join(
         _cap(s) for s in lines) + f". In the paper's Table 4 the regulator's mean e_inf is "
@@ -797,7 +805,8 @@ def table_6dof(cases: dict[str, tuple[Config, Design, Seabed]]
     verdicts["6dof_remus"] = Verdict(
         n_ok == len(remus),
         f"the published REMUS 100 set {'converges' if n_ok == len(remus) else 'does NOT converge'}"
-        f" in every case ({n_ok} of {len(remus)} converge); its peak pitch is at most "
+        f" in every case ({n_ok} of {len(remus)} converge; rule: converged as defined under "
+        f"Table 3); its peak pitch is at most "
         f"{pitch:.1f} deg, against up to {vert_pitch:.1f} deg in the vertical-plane runs")
     md += ["", "With the paper's inner-loop assumptions: "
            + ". ".join(_cap(str(verdicts[f"6dof_{n}"])) for n in data) + ". "
@@ -848,13 +857,13 @@ def fig2(cfg: Config, d: Design, sb: Seabed
     ax.set_ylabel("depth z (m, down)")
     ax.set_title(f"Fig. 2: regulator on the sinusoidal seabed, four initial depths "
                  f"({config_label(cfg)})")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3)
     worst = max((i["e_inf_last_100s"] for i in info), default=float("nan"))
     v_conv = verdict_converged({f"z(0) = {i['z0']:.1f} m": i["converged"] for i in info},
                                criterion=conv_rule + " (window [180, 300] s)", rows="runs")
     v_follow = verdict_agreement(worst, PAPER_T3["sinusoid"]["regulator"][1], SINUSOID_TOL_M,
-                                 subject="the worst |e| over t in [200, 300] s, i.e. the",
+                                 subject="the worst |e| over t in [200, 300] s", quantity="",
                                  one_sided=True)
     cap = (f"Config {config_label(cfg)}. Offsets -10, -5, -2, +3 m from the target "
            f"{target0:.2f} m (offsets >= +{h_d:g} m would start at or below the seabed); "
@@ -978,14 +987,20 @@ def fig4(cfg: Config, sb: Seabed, r: SimResult) -> tuple[bytes, str, dict[str, V
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     alt = lg["z_s"] - lg["z"]
-    ax2.plot(lg["x"], alt, "tab:blue", lw=1.1, label="altitude z_s - z (m)")
-    ax2.plot(lg["x"], lg["e"], "tab:red", lw=1.1, label="error e = z_s - h_d - z (m)")
-    ax2.axhline(h_d, color="k", ls="--", lw=0.8, label=f"h_d = {h_d:g} m")
-    ax2.axhline(0.0, color="k", lw=0.6)
+    ax2.plot(lg["x"], alt, "tab:blue", lw=1.1, label="altitude z_s - z (m, left)")
+    ax2.axhline(h_d, color="tab:blue", ls="--", lw=0.8, label=f"h_d = {h_d:g} m")
     ax2.set_xlabel("x (m)")
-    ax2.set_ylabel("m")
-    ax2.legend(fontsize=8, loc="upper right")
+    ax2.set_ylabel("altitude z_s - z (m)", color="tab:blue")
     ax2.grid(alpha=0.3)
+    ax3 = ax2.twinx()
+    ax3.semilogy(lg["x"], np.maximum(np.abs(lg["e"]), 1e-3), "tab:red", lw=1.0,
+                 label="|e| = |z_s - h_d - z| (m, right, log)")
+    ax3.axhline(SETTLE_FRAC_HD * h_d, color="tab:red", ls=":", lw=0.8,
+                label=f"settling band {SETTLE_FRAC_HD * h_d:g} m")
+    ax3.set_ylabel("|e| (m, log)", color="tab:red")
+    h1, l1 = ax2.get_legend_handles_labels()
+    h2, l2 = ax3.get_legend_handles_labels()
+    ax3.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper right", framealpha=0.9)
     m = r.metrics
     tol = SETTLE_FRAC_HD * h_d
     ts = settle_time(lg["t"], lg["e"], tol)
@@ -999,7 +1014,7 @@ def fig4(cfg: Config, sb: Seabed, r: SimResult) -> tuple[bytes, str, dict[str, V
            f"measurements. e_inf over [{m['t_ss']:g}, {m['t_f']:g}] s = {_f(m['e_ss_inf'])} m, "
            f"altitude over that window {_f(np.nanmin(alt_w), 2)} to {_f(np.nanmax(alt_w), 2)} m, "
            f"minimum altitude over the run {m['altitude_min']:.2f} m. Lower panel: altitude "
-           "and error against x.")
+           "(left) and |e| on a log scale floored at 1e-3 m (right) against x.")
     return _png(fig), cap, {"fig4_settles": v}
 
 
@@ -1038,8 +1053,8 @@ def fig5(cfg: Config, r: SimResult) -> tuple[bytes, str, dict[str, Verdict]]:
     e_max = float(np.nanmax(np.abs(lg["e"][sel])))
     cap = (f"Same run as Fig. 4. Over the window: max |e| = {e_max:.3f} m, max |q_ref| = "
            f"{float(np.nanmax(qa)):.4f} rad/s (at t = {float(t[i_pk]):.1f} s), max |pitch| = "
-           f"{float(np.nanmax(np.abs(np.degrees(lg['theta'][sel])))):.2f} deg; shares of the "
-           "0.1 s log samples.")
+           f"{float(np.nanmax(np.abs(np.degrees(lg['theta'][sel])))):.2f} deg (from the 0.1 s "
+           "log samples).")
     return _png(fig), cap, {"fig5_q_ref": v}
 
 
@@ -1212,7 +1227,7 @@ def paper_files(runs: int = 100, seed: int = 3,
         + f". Table 3b: `{PLACED}` has the smallest e_inf on {t3b['wins'][PLACED]} of "
         f"{len(t3b['rows'])} random cuts. Table 4: "
         + ("every Monte Carlo trajectory converges" if ok("table4_converged")
-           else "NOT every Monte Carlo trajectory converges") + ".")
+           else "some Monte Carlo trajectories do NOT converge") + ".")
 
     def vs(*keys: str) -> str:
         return " ".join(_cap(str(verdicts[k])) + "." for k in keys if k in verdicts)
