@@ -17,13 +17,14 @@ with the reason instead of a number.
 
 from __future__ import annotations
 
-import importlib
 import os
 import statistics
 import time
 from typing import Any
 
 from benchmarks.common import Section, fmt_s, verdict
+from bottomfollow.designer import sim
+from bottomfollow.designer.sim.sixdof import SixDofParams
 
 SEABED = "bering"
 T_FINAL = 1000.0
@@ -57,16 +58,6 @@ def _timed_runs(sim: Any, design: Any, opts: Any, setup: Any, reps: int
 def run(design: Any, quick: bool = False) -> Section:
     """Both measurements for ``design`` (a :class:`designer.design.Design`)."""
     sec = Section("simulation")
-    try:
-        sim = importlib.import_module("designer.simulate")
-    except Exception as exc:  # any import failure is reported, not raised
-        sec.skip("closed-loop simulation", f"designer.simulate not importable: {exc!r}")
-        return sec
-    missing = [n for n in ("simulate", "make_controller", "monte_carlo", "SimOptions")
-               if not hasattr(sim, n)]
-    if missing:
-        sec.skip("closed-loop simulation", f"designer.simulate lacks {', '.join(missing)}")
-        return sec
     cfg = design.cfg
     opts = sim.SimOptions(t_final=T_FINAL, log_dt=None)
     sec.data = {"seabed": SEABED, "t_final_s": T_FINAL}
@@ -96,8 +87,6 @@ def run(design: Any, quick: bool = False) -> Section:
     # the same run on the 6-DOF plant (paper's autopilot assumptions)
     if hasattr(sim, "Plant"):
         try:
-            from bottomfollow.designer.sim.sixdof import SixDofParams
-
             o6 = sim.SimOptions(t_final=T_FINAL, log_dt=None, plant=sim.Plant.SIXDOF,
                                 sixdof=SixDofParams.paper_assumptions())
             sim.simulate(cfg, SEABED, "regulator", o6, design=design, backend="c", setup=setup)
