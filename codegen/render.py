@@ -116,6 +116,14 @@ def _flag_rows(params: dict[str, Any]) -> list[dict[str, str]]:
     ]
 
 
+def _state_rows(params: dict[str, Any]) -> list[dict[str, str]]:
+    decls = [f"{m['ctype']} {m['name']}{'[' + m['dim'] + ']' if m['dim'] else ''};"
+             for m in params["state"]]
+    width = max(len(d) for d in decls)
+    return [{"decl": d, "pad": " " * (width - len(d) + 2), "doc": m["doc"]}
+            for d, m in zip(decls, params["state"], strict=True)]
+
+
 def render_params(params: dict[str, Any]) -> dict[str, str]:
     """Render the C files from :func:`designer.reference.controller_params` output.
 
@@ -131,6 +139,7 @@ def render_params(params: dict[str, Any]) -> dict[str, str]:
         "p": params,
         "sha256": digest,
         "flags": _flag_rows(params),
+        "state": _state_rows(params),
         "version_string": (f"bottomfollow {_safe(params['version'])} "
                            f"{_safe(params['name'])} {digest[:16]}"),
     }

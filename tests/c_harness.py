@@ -13,8 +13,11 @@ import shutil
 import subprocess
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+from bottomfollow.designer.controller.params import STATE_MEMBERS
 
 #: Warning flags every generated file must pass.
 STRICT_FLAGS = [
@@ -131,14 +134,15 @@ class CController:
         self.n_state = n_state
         n_xi = n_state - 3
 
+        types = {"bf_real": self.ctype, "uint32_t": ctypes.c_uint32}
+        fields: list[tuple[str, Any]] = []
+        for name, ctype, n, _ in STATE_MEMBERS:  # the list the template declares
+            base = types[ctype]
+            length = None if n is None else (n_xi if n == "n_xi" else int(n))
+            fields.append((name, base if length is None else base * length))
+
         class _Struct(ctypes.Structure):
-            _fields_ = [
-                ("eta1", self.ctype * 3), ("eta2", self.ctype * n_xi),
-                ("z_ref", self.ctype), ("q_prev", self.ctype), ("z_s_hold", self.ctype),
-                ("depth_last", self.ctype), ("z_hold", self.ctype),
-                ("alt_age_steps", ctypes.c_uint32), ("reject_count", ctypes.c_uint32),
-                ("outage_active", ctypes.c_uint32),
-            ]
+            _fields_ = fields
 
         if ctypes.sizeof(_Struct) != self.size:
             raise RuntimeError(f"struct layout mismatch: {ctypes.sizeof(_Struct)} != {self.size}")
@@ -171,13 +175,11 @@ class CController:
 
     def snapshot(self) -> dict[str, object]:
         """The whole struct, keyed like ``ReferenceController.snapshot``."""
-        s = self.struct
-        return {
-            "eta1": list(s.eta1), "eta2": list(s.eta2), "z_ref": s.z_ref, "q_prev": s.q_prev,
-            "z_s_hold": s.z_s_hold, "depth_last": s.depth_last,
-            "z_hold": s.z_hold, "alt_age_steps": int(s.alt_age_steps),
-            "reject_count": int(s.reject_count), "outage_active": int(s.outage_active),
-        }
+        out: dict[str, object] = {}
+        for name, ctype, n, _ in STATE_MEMBERS:
+            v = getattr(self.struct, name)
+            out[name] = list(v) if n is not None else (int(v) if ctype == "uint32_t" else v)
+        return out
 
     def version(self) -> str:
         """``bf_version()``."""

@@ -15,6 +15,26 @@ from bottomfollow.designer.controller.flags import FLAG_DOCS, FLAGS
 from bottomfollow.designer.controller.observer import fp_jac_source
 from bottomfollow.designer.model import fp_parameters
 
+#: Members of ``struct bf_controller`` in order: name, C type, length (``None``: a
+#: scalar; ``"n_xi"``: 2N + 1) and meaning with units. The template declares the
+#: struct from this list, :class:`..reference.ReferenceController` snapshots the same
+#: names, and the tests' ctypes mirror of the struct is built from it.
+STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
+    ("eta1", "bf_real", 3,
+     "[eta_z - z_ref (m; eta_z = depth + h_d), eta_w (m/s), eta_theta (rad)]"),
+    ("eta2", "bf_real", "n_xi", "exo-state estimate [xi_0 - z_ref (m), xi_1 .. xi_2N (m)]"),
+    ("z_ref", "bf_real", None, "reference depth (m)"),
+    ("q_prev", "bf_real", None, "previous q_ref (rad/s), input of the vehicle observer"),
+    ("z_s_hold", "bf_real", None, "seabed depth - z_ref of the last valid altitude sample (m)"),
+    ("depth_last", "bf_real", None, "last valid depth (m, absolute), for re-initialisation"),
+    ("z_hold", "bf_real", None, "outage: depth + h_d - z_ref to hold (m)"),
+    ("alt_age_steps", "uint32_t", None,
+     "control periods since the last valid altitude (saturating)"),
+    ("reject_count", "uint32_t", None, "altimeter samples rejected in a row by the gate"),
+    ("outage_active", "uint32_t", None,
+     "1 while the outage behaviour (climb, hold depth) is on"),
+)
+
 #: Schema version of :func:`controller_params`.
 PARAMS_SCHEMA = 1
 #: Bound (deg) of the pitch estimate (at least ``limits.theta_max_deg``).
@@ -190,6 +210,10 @@ def controller_params(design: Any) -> dict[str, Any]:
         "alt_outage_s": float(sf.outage_s),
         "alt_outage_steps": outage_steps,
         "alt_age_cap": ALT_AGE_CAP,
+        "state": [{"name": name, "ctype": ctype,
+                   "dim": "" if n is None else ("BF_N_XI" if n == "n_xi" else str(n)),
+                   "length": 1 if n is None else (n_xi if n == "n_xi" else int(n)), "doc": doc}
+                  for name, ctype, n, doc in STATE_MEMBERS],
         "flags": dict(FLAGS),
         "flag_docs": dict(FLAG_DOCS),
         "table": _table_params(design.table),

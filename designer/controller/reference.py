@@ -81,7 +81,7 @@ from typing import Any
 import numpy as np
 
 from bottomfollow.designer.controller.observer import observer1_step
-from bottomfollow.designer.controller.params import controller_params
+from bottomfollow.designer.controller.params import STATE_MEMBERS, controller_params
 
 
 def _basis(x: float, nodes: list[float], wts: list[float], tol: float) -> list[float]:
@@ -261,8 +261,7 @@ class ReferenceController:
     """
 
     #: Field names of :meth:`snapshot`, as the members of ``struct bf_controller``.
-    STATE_FIELDS = ("eta1", "eta2", "z_ref", "q_prev", "z_s_hold", "depth_last",
-                    "z_hold", "alt_age_steps", "reject_count", "outage_active")
+    STATE_FIELDS = tuple(m[0] for m in STATE_MEMBERS)
 
     def __init__(self, params: dict[str, Any]) -> None:
         p = params
