@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -67,6 +68,10 @@ BAD_CONFIGS = [
 ]
 
 
+#: A progress line of ``bottomfollow design`` (designer/cli/progress.py).
+PROGRESS = re.compile(r"^\[\w+\] done in \d+\.\d+ s$")
+
+
 @pytest.mark.parametrize(("label", "text", "field"), BAD_CONFIGS, ids=[b[0] for b in BAD_CONFIGS])
 def test_bad_config_exit_2(label: str, text: str, field: str, tmp_path: Path,
                            capsys: pytest.CaptureFixture[str]) -> None:
@@ -76,7 +81,8 @@ def test_bad_config_exit_2(label: str, text: str, field: str, tmp_path: Path,
     code = main(["design", str(cfg), "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2, err
-    lines = [ln for ln in err.splitlines() if ln.strip()]
+    # stderr is not a terminal: one progress line per finished stage, then the error
+    lines = [ln for ln in err.splitlines() if ln.strip() and not PROGRESS.match(ln)]
     assert len(lines) == 1, err
     assert field in lines[0], err
     assert "Traceback" not in err

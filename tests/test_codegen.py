@@ -58,13 +58,12 @@ import pytest
 import c_harness as ch
 from bottomfollow.codegen.render import OUTPUTS, render_params
 from bottomfollow.designer import regulator
-from bottomfollow.designer.config import Exo, GainMode, default_config, load_config
 from bottomfollow.designer.controller.emit import render_controller, write_controller
 from bottomfollow.designer.controller.flags import FLAGS
 from bottomfollow.designer.controller.observer import fp_jac
 from bottomfollow.designer.controller.params import canonical_json, controller_params, params_digest
 from bottomfollow.designer.controller.reference import ReferenceController, ReferenceTable
-from bottomfollow.designer.design import Design, run_design
+from bottomfollow.designer.design import Design
 from bottomfollow.designer.seabed import monterey_flank_transect, portsmouth_transect
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -79,25 +78,24 @@ INPUT_BITS = FLAGS["ALT_STALE"] | FLAGS["ALT_INVALID"] | FLAGS["DEPTH_INVALID"] 
 # ------------------------------------------------------------------ fixtures
 
 
+# The designs are the session's (tests/conftest.py); ``n2`` (N = 2, LQR gains,
+# CHEBYSHEV tensor table, about 15 s) is used only by tests marked ``slow``.
+
+
 @pytest.fixture(scope="module")
-def paper() -> Design:
+def paper(default_design: Design) -> Design:
     """The paper's design: N = 1, T_x = 100, Table 2 gains, ORBIT table."""
-    return run_design(default_config())
+    return default_design
 
 
 @pytest.fixture(scope="module")
-def sinus() -> Design:
+def sinus(sinusoid_design: Design) -> Design:
     """``examples/paper_sinusoid.toml``: N = 1, T_x = 2 pi / 0.2 (design notes, item 3)."""
-    return run_design(load_config(ROOT / "examples" / "paper_sinusoid.toml"))
+    return sinusoid_design
 
 
-@pytest.fixture(scope="module")
-def n2() -> Design:
-    """N = 2, LQR gains, CHEBYSHEV tensor table (about 15-20 s)."""
-    cfg = default_config()
-    cfg = dataclasses.replace(cfg, name="n2_lqr", exo=Exo(N=2, T_x=100.0, amplitude=8.0),
-                              gains=dataclasses.replace(cfg.gains, mode=GainMode.LQR))
-    return run_design(cfg)
+#: The designs the structural tests run on; N = 2 is slow to design.
+DESIGNS = ["paper", pytest.param("n2", marks=pytest.mark.slow)]
 
 
 class Builds:
@@ -178,36 +176,37 @@ def test_render_is_deterministic_and_has_preamble(paper: Design, tmp_path: Path)
     assert sorted(x.name for x in (tmp_path / "out").iterdir()) == sorted(a)
 
 
-def test_generated_c_follows_the_rules(paper: Design, n2: Design) -> None:
-    for design in (paper, n2):
-        files = render_controller(design)
-        h, c = files["bf_controller.h"], files["bf_controller.c"]
-        for text in (h, c):
-            incs = set(re.findall(r"#include\s+([<\"][^>\"]+[>\"])", text))
-            assert incs <= {"<math.h>", "<stdint.h>", "<stddef.h>", '"bf_controller.h"'}
-            code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
-            for bad in ("malloc", "calloc", "free(", "printf", "stdio", "FILE", "time("):
-                assert bad not in code
-        # file-scope statics are const tables or functions: no mutable globals
-        for line in c.splitlines():
-            if line.startswith("static "):
-                assert " const " in line or re.match(r"static \w+ \*?bf_\w+\(", line), line
-        assert "typedef double bf_real;" in h and "typedef float bf_real;" in h
-        assert "typedef struct bf_controller {" in h and "} bf_controller;" in h
-        assert re.search(r"#define BF_DT BF_R\(0\.01\)", h)
-        assert "void bf_init(bf_controller *c, bf_real depth, bf_real altitude);" in h
-        assert re.search(r"int bf_step\(bf_controller \*c, bf_real depth, bf_real altitude,\s+"
-                         r"int altitude_fresh, bf_real \*u_ref, bf_real \*q_ref\);", h)
-        assert f"#define BF_N_HARMONICS {design.cfg.exo.N}" in h
-        for name, bit in FLAGS.items():
-            assert re.search(rf"#define BF_FLAG_{name} 0x{bit:04X}u\b", h)
-        # every floating literal is wrapped in BF_R() (float builds need it)
-        for text in (h, c):
-            code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
-            code = re.sub(r"\"[^\"]*\"", "", code)
-            code = re.sub(r"BF_R\([^()]*\)", "", code)
-            bare = re.findall(r"\b\d+\.\d*(?:[eE][-+]?\d+)?|\b\d+[eE][-+]?\d+", code)
-            assert not bare, bare[:5]
+@pytest.mark.parametrize("which", DESIGNS)
+def test_generated_c_follows_the_rules(which: str, request: pytest.FixtureRequest) -> None:
+    design: Design = request.getfixturevalue(which)
+    files = render_controller(design)
+    h, c = files["bf_controller.h"], files["bf_controller.c"]
+    for text in (h, c):
+        incs = set(re.findall(r"#include\s+([<\"][^>\"]+[>\"])", text))
+        assert incs <= {"<math.h>", "<stdint.h>", "<stddef.h>", '"bf_controller.h"'}
+        code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+        for bad in ("malloc", "calloc", "free(", "printf", "stdio", "FILE", "time("):
+            assert bad not in code
+    # file-scope statics are const tables or functions: no mutable globals
+    for line in c.splitlines():
+        if line.startswith("static "):
+            assert " const " in line or re.match(r"static \w+ \*?bf_\w+\(", line), line
+    assert "typedef double bf_real;" in h and "typedef float bf_real;" in h
+    assert "typedef struct bf_controller {" in h and "} bf_controller;" in h
+    assert re.search(r"#define BF_DT BF_R\(0\.01\)", h)
+    assert "void bf_init(bf_controller *c, bf_real depth, bf_real altitude);" in h
+    assert re.search(r"int bf_step\(bf_controller \*c, bf_real depth, bf_real altitude,\s+"
+                     r"int altitude_fresh, bf_real \*u_ref, bf_real \*q_ref\);", h)
+    assert f"#define BF_N_HARMONICS {design.cfg.exo.N}" in h
+    for name, bit in FLAGS.items():
+        assert re.search(rf"#define BF_FLAG_{name} 0x{bit:04X}u\b", h)
+    # every floating literal is wrapped in BF_R() (float builds need it)
+    for text in (h, c):
+        code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+        code = re.sub(r"\"[^\"]*\"", "", code)
+        code = re.sub(r"BF_R\([^()]*\)", "", code)
+        bare = re.findall(r"\b\d+\.\d*(?:[eE][-+]?\d+)?|\b\d+[eE][-+]?\d+", code)
+        assert not bare, bare[:5]
 
 
 def test_params_are_plain_data_and_observer_matrices_are_backward_euler(paper: Design) -> None:
@@ -252,9 +251,10 @@ def test_fp_and_jacobian_match_casadi(paper: Design) -> None:
 # ------------------------------------------------------------- compilation
 
 
+@pytest.mark.parametrize("which", DESIGNS)
 @pytest.mark.parametrize("cc", ["gcc", "clang"])
-def test_compiles_warning_free_and_links_only_libm(cc: str, paper: Design, n2: Design,
-                                                   tmp_path: Path) -> None:
+def test_compiles_warning_free_and_links_only_libm(cc: str, which: str, tmp_path: Path,
+                                                   request: pytest.FixtureRequest) -> None:
     """``-std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wdouble-promotion
     -Werror``, double and float, -O0/-O2/-Os; ``nm``: only ``T/t/R/r/U`` symbols,
     the undefined ones libm, the exported ones the API."""
@@ -262,21 +262,21 @@ def test_compiles_warning_free_and_links_only_libm(cc: str, paper: Design, n2: D
     if path is None:
         pytest.skip(f"{cc} not installed (CI installs it: apt-get install -y {cc})")
     api = {"bf_init", "bf_step", "bf_get_state", "bf_seabed_estimate", "bf_version"}
-    for design in (paper, n2):
-        src = ch.write_sources(render_controller(design), tmp_path / design.cfg.name)
-        for real in REALS:
-            for opt in ("-O0", "-O2", "-Os"):
-                obj = ch.compile_object(src, path, tmp_path / f"{design.cfg.name}{real}{opt}.o",
-                                        real, opt)
-                syms = ch.nm_symbols(obj)
-                types = {t for t, _ in syms}
-                assert types <= {"T", "t", "R", "r", "U", "N", "n"}, (real, opt, syms)
-                assert not types & {"D", "d", "B", "b", "C", "G", "g", "S", "s"}
-                undefined = {n for t, n in syms if t == "U"}
-                assert undefined <= ch.LIBM, undefined - ch.LIBM
-                if real == "float":
-                    assert all(u.endswith("f") for u in undefined), undefined
-                assert {n for t, n in syms if t == "T"} == api
+    design: Design = request.getfixturevalue(which)
+    src = ch.write_sources(render_controller(design), tmp_path / design.cfg.name)
+    for real in REALS:
+        for opt in ("-O0", "-O2", "-Os"):
+            obj = ch.compile_object(src, path, tmp_path / f"{design.cfg.name}{real}{opt}.o",
+                                    real, opt)
+            syms = ch.nm_symbols(obj)
+            types = {t for t, _ in syms}
+            assert types <= {"T", "t", "R", "r", "U", "N", "n"}, (real, opt, syms)
+            assert not types & {"D", "d", "B", "b", "C", "G", "g", "S", "s"}
+            undefined = {n for t, n in syms if t == "U"}
+            assert undefined <= ch.LIBM, undefined - ch.LIBM
+            if real == "float":
+                assert all(u.endswith("f") for u in undefined), undefined
+            assert {n for t, n in syms if t == "T"} == api
 
 
 def test_ubsan_hostile_program(paper: Design, tmp_path: Path) -> None:
@@ -677,6 +677,7 @@ def _closed_loop_checks(design: Design, builds: Builds, seabed: Callable[[float]
             "altitude_err_last_10s": float(np.max(np.abs(alt[-1000:] - design.cfg.mission.h_d)))}
 
 
+@pytest.mark.slow
 def test_closed_loop_sinusoid(sinus: Design, builds: Builds) -> None:
     """Paper's sinusoid ``48 + 5 sin(0.2 x + pi/4)``, ``z(0) = 30``, 100 s."""
 
@@ -685,8 +686,11 @@ def test_closed_loop_sinusoid(sinus: Design, builds: Builds) -> None:
 
     res = _closed_loop_checks(sinus, builds, seabed, 30.0, 100.0, t_traj=40.0)
     print("closed loop, sinusoid:", res)
+    # tracking error max |altitude - h_d| over the last 10 s: measured 0.083 m
+    assert res["altitude_err_last_10s"] <= 0.12, res
 
 
+@pytest.mark.slow
 def test_closed_loop_portsmouth(paper: Design, builds: Builds) -> None:
     """Measured Portsmouth transect, start 9 m above the seabed, 100 s."""
     sb = portsmouth_transect()
@@ -697,13 +701,17 @@ def test_closed_loop_portsmouth(paper: Design, builds: Builds) -> None:
     res = _closed_loop_checks(paper, builds, seabed, float(sb.depth_at(0.0)) - 9.0, 100.0,
                               t_traj=100.0)
     print("closed loop, Portsmouth:", res)
+    # tracking error max |altitude - h_d| over the last 10 s: measured 0.046 m
+    assert res["altitude_err_last_10s"] <= 0.07, res
 
 
-def test_closed_loop_placed_seabed_observer(builds: Builds) -> None:
+@pytest.mark.slow
+def test_closed_loop_placed_seabed_observer(real_seabed_design: Design, builds: Builds
+                                            ) -> None:
     """``examples/real_seabed.toml`` on the Monterey flank, 100 s: its placed seabed
     observer has gains of order 1e3 (``(pole / Omega_1)^2``), the float build
     must still follow the double reference step by step."""
-    design = run_design(load_config(ROOT / "examples" / "real_seabed.toml"))
+    design = real_seabed_design
     assert float(np.max(np.abs(design.gains.L2))) > 1e3
     sb = monterey_flank_transect()
 
@@ -713,11 +721,14 @@ def test_closed_loop_placed_seabed_observer(builds: Builds) -> None:
     res = _closed_loop_checks(design, builds, seabed, float(sb.depth_at(0.0)) - 9.0, 100.0,
                               t_traj=100.0)
     print("closed loop, placed L2, Monterey flank:", res)
+    # tracking error max |altitude - h_d| over the last 10 s: measured 0.0025 m
+    assert res["altitude_err_last_10s"] <= 0.01, res
 
 
 # ------------------------------------------------------------------ N = 2
 
 
+@pytest.mark.slow
 def test_n2_design_generates_compiles_and_matches(n2: Design, builds: Builds) -> None:
     """N = 2 (LQR gains, 7^4 tensor table): random sequence and a closed loop."""
     assert controller_params(n2)["table"]["kind"] == "chebyshev"
@@ -734,12 +745,15 @@ def test_n2_design_generates_compiles_and_matches(n2: Design, builds: Builds) ->
     res = _closed_loop_checks(n2, builds, seabed, float(sb.depth_at(0.0)) - 9.0, 30.0,
                               t_traj=30.0)
     print("N = 2:", errs, res)
+    # tracking error max |altitude - h_d| over the last 10 s of only 30 s (still
+    # converging from 9 m above the seabed, 4 m above h_d): measured 0.24 m
+    assert res["altitude_err_last_10s"] <= 0.35, res
 
 
 # ------------------------------------------------------------------ tables
 
 
-@pytest.mark.parametrize("which", ["paper", "sinus", "n2"])
+@pytest.mark.parametrize("which", ["paper", "sinus", pytest.param("n2", marks=pytest.mark.slow)])
 def test_reference_table_equals_regulator_table(which: str, request: pytest.FixtureRequest
                                                 ) -> None:
     design: Design = request.getfixturevalue(which)

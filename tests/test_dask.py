@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import socket
 import subprocess
 import sys
@@ -19,6 +18,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import HAVE_CC
 
 from bottomfollow.designer import sim as S
 from bottomfollow.designer.cli import main
@@ -27,7 +27,6 @@ from bottomfollow.designer.sim import dask as sim_dask
 
 ROOT = Path(__file__).resolve().parents[1]
 CFG = default_config()
-HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
 
 distributed = pytest.importorskip(
     "distributed", reason="dask.distributed is not installed (pip install 'dask[distributed]')")
@@ -55,13 +54,6 @@ def cluster(worker_cache: Path) -> Iterator[Any]:
         yield c
 
 
-@pytest.fixture(scope="module")
-def design() -> Any:
-    from bottomfollow.designer.design import run_design
-
-    return run_design(CFG)
-
-
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -73,12 +65,13 @@ def _cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]
                           text=True, check=False, cwd=ROOT, env=ENV, timeout=timeout)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", ["simple", "regulator"])
-def test_dask_equals_local(cluster: Any, design: Any, controller: str,
+def test_dask_equals_local(cluster: Any, default_design: Any, controller: str,
                            worker_cache: Path) -> None:
     kw: dict[str, Any] = dict(runs=4, seed=3, controller=controller,
                               options=S.SimOptions(t_final=150.0), progress=False,
-                              design=design if controller == "regulator" else None)
+                              design=default_design if controller == "regulator" else None)
     local = S.monte_carlo(CFG, "sinusoid", workers=1, **kw)
     remote = S.monte_carlo(CFG, "sinusoid", dask=cluster.scheduler_address, **kw)
     assert len(remote.per_run) == 4
@@ -95,6 +88,7 @@ def test_dask_equals_local(cluster: Any, design: Any, controller: str,
     assert local_lib.parent != worker_cache and (worker_cache / local_lib.name).exists()
 
 
+@pytest.mark.slow
 def test_cli_dask_json(cluster: Any) -> None:
     r = _cli("montecarlo", "--seabed", "sinusoid", "--runs", "2", "--controller", "simple",
              "--t-final", "100", "--dask", cluster.scheduler_address, "--json")
@@ -108,6 +102,7 @@ def test_cli_dask_json(cluster: Any) -> None:
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
 def test_cli_unreachable_scheduler() -> None:
     address = f"tcp://127.0.0.1:{_free_port()}"
     t0 = time.perf_counter()
@@ -138,6 +133,7 @@ def test_wellformed_address(address: str) -> None:
     assert S.check_dask_address(address) == address.strip()
 
 
+@pytest.mark.slow
 def test_scheduler_without_workers(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(S, "DASK_TIMEOUT_S", 1.0)
     with distributed.LocalCluster(n_workers=0, processes=True, host="127.0.0.1",

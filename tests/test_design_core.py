@@ -31,11 +31,6 @@ def _coll(cfg: Config, **kw: object) -> Config:
     return dataclasses.replace(cfg, collocation=dataclasses.replace(cfg.collocation, **kw))
 
 
-@pytest.fixture(scope="module")
-def default_design():  # type: ignore[no-untyped-def]
-    return run_design(default_config())
-
-
 # ------------------------------------------------------------------ oracles
 
 
@@ -61,10 +56,11 @@ def test_model_linearisation_closed_form() -> None:
     np.testing.assert_allclose(m.B_p, B, atol=1e-15)
 
 
-@pytest.mark.parametrize("path", ["paper_real.toml", "paper_sinusoid.toml"])
-def test_example_residuals(path: str) -> None:
-    """Acceptance: collocation residual <= 1e-10, off-grid (1000 seeded) <= 1e-6."""
-    d = run_design(load_config(EXAMPLES / path))
+@pytest.mark.parametrize("which", ["default_design", "sinusoid_design"])
+def test_example_residuals(which: str, request: pytest.FixtureRequest) -> None:
+    """Acceptance: collocation residual <= 1e-10, off-grid (1000 seeded) <= 1e-6, for
+    ``paper_real`` (= the default configuration, next test) and ``paper_sinusoid``."""
+    d = request.getfixturevalue(which)
     assert d.residuals["n_test"] >= 1000
     assert d.residuals["collocation"] <= 1e-10
     assert d.residuals["test"] <= 1e-6
@@ -164,13 +160,19 @@ def test_flow_derivative_matches_finite_difference(default_design) -> None:  # t
 # -------------------------------------------------------- N and the solvers
 
 
-@pytest.mark.parametrize("N", [1, 2, 3])
-def test_harmonics_design(N: int) -> None:
-    """N = 1, 2, 3 design successfully (LQR gains; tensor Chebyshev for N >= 2)."""
+@pytest.mark.parametrize("N", [1, pytest.param(2, marks=pytest.mark.slow),
+                               pytest.param(3, marks=pytest.mark.slow)])
+def test_harmonics_design(N: int, request: pytest.FixtureRequest) -> None:
+    """N = 1, 2, 3 design successfully (LQR gains; tensor Chebyshev for N >= 2).
+    N = 2 is the session's ``n2`` design (about 15 s); N = 3 takes about 60 s."""
     cfg = default_config()
     cfg = dataclasses.replace(cfg, exo=Exo(N=N, T_x=100.0, amplitude=8.0),
                               gains=dataclasses.replace(cfg.gains, mode=GainMode.LQR))
-    d = run_design(cfg)
+    if N == 2:
+        d = request.getfixturevalue("n2")
+        assert d.cfg == dataclasses.replace(cfg, name=d.cfg.name)  # the same design
+    else:
+        d = run_design(cfg)
     assert d.table.method is (CollocationMethod.ORBIT if N == 1 else CollocationMethod.CHEBYSHEV)
     assert d.residuals["collocation"] <= 1e-10
     assert np.isfinite(d.residuals["test"])
@@ -180,13 +182,12 @@ def test_harmonics_design(N: int) -> None:
     assert len(j["gains"]["L2"]) == 2 * N + 1
 
 
-def test_paper_basis_is_available_and_worse() -> None:
+def test_paper_basis_is_available_and_worse(default_design) -> None:  # type: ignore[no-untyped-def]
     """Eq. (15) basis: solvable, interpolates at its points, but far less accurate."""
-    base = default_config()
-    cfg = _coll(base, method=CollocationMethod.PAPER, n_points=25)
+    cfg = _coll(default_config(), method=CollocationMethod.PAPER, n_points=25)
     d = run_design(cfg)
     assert d.residuals["collocation"] <= 1e-10
-    good = run_design(base).residuals["test"]
+    good = default_design.residuals["test"]
     assert d.residuals["test"] > 100 * good
 
 
@@ -317,6 +318,7 @@ def test_ipopt_fallback_when_newton_fails() -> None:
     assert stats["solver"] == "ipopt"
 
 
+@pytest.mark.slow
 def test_continuation_converges_on_fine_sinusoid_grid() -> None:
     """design notes, item 6: Newton from zero fails for the sinusoid at 21 points per
     axis; the amplitude continuation converges there."""

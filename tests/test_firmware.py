@@ -12,8 +12,9 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import c_harness as ch
 import pytest
+
+import c_harness as ch
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"

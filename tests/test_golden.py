@@ -16,15 +16,16 @@ import pytest
 
 from bottomfollow.designer.config import default_config
 from bottomfollow.designer.controller.emit import render_controller
-from bottomfollow.designer.design import run_design
+from bottomfollow.designer.design import Design, run_design
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
 
 
 @pytest.fixture(scope="module")
-def fresh() -> dict[str, str]:
-    return render_controller(run_design(default_config()))
+def fresh(default_design: Design) -> dict[str, str]:
+    """The session's default design (tests/conftest.py) rendered."""
+    return render_controller(default_design)
 
 
 def test_generated_is_up_to_date(fresh: dict[str, str]) -> None:
@@ -47,5 +48,6 @@ def test_generated_is_up_to_date(fresh: dict[str, str]) -> None:
 
 
 def test_two_designs_give_identical_files(fresh: dict[str, str]) -> None:
+    """A second, independent design gives the same files."""
     again = render_controller(run_design(default_config()))
     assert again == fresh

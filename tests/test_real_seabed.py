@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from bottomfollow.designer.config import ConfigError, load_config
-from bottomfollow.designer.design import run_design
 from bottomfollow.designer.design.gains import placed_L2
 from bottomfollow.designer.model import build_model
 from bottomfollow.designer.seabed import (
@@ -30,12 +29,12 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 @pytest.fixture(scope="module")
-def placed():  # type: ignore[no-untyped-def]
-    cfg = load_config(EXAMPLES / "real_seabed.toml")
-    return cfg, run_design(cfg)
+def placed(real_seabed_design):  # type: ignore[no-untyped-def]
+    """``(cfg, design)`` of ``examples/real_seabed.toml`` (the session's design)."""
+    return real_seabed_design.cfg, real_seabed_design
 
 
-def test_l2_poles_are_placed(placed) -> None:  # type: ignore[no-untyped-def]
+def test_l2_poles_are_placed(placed, default_design) -> None:  # type: ignore[no-untyped-def]
     cfg, d = placed
     m = build_model(cfg)
     eig = np.linalg.eigvals(m.S + np.outer(d.gains.L2[:, 1], m.F))
@@ -43,7 +42,7 @@ def test_l2_poles_are_placed(placed) -> None:  # type: ignore[no-untyped-def]
     np.testing.assert_allclose(eig.imag, 0.0, atol=1e-8)
     assert np.all(d.gains.L2[:, 0] == 0.0)  # block structure of eq. (11b)
     # the rest of the design is the paper's: same K, L1, same table
-    paper = run_design(load_config(EXAMPLES / "paper_real.toml"))
+    paper = default_design  # = examples/paper_real.toml (test_design_core)
     np.testing.assert_array_equal(d.gains.K, paper.gains.K)
     np.testing.assert_array_equal(d.gains.L1, paper.gains.L1)
     assert d.residuals["test"] <= 1e-6
@@ -107,6 +106,7 @@ def test_regulator_beats_simple_and_pid_on_real_transects(placed, name: str) -> 
     assert e["regulator"] < e["pid"]
 
 
+@pytest.mark.slow
 def test_regulator_wins_most_random_monterey_cuts(placed) -> None:  # type: ignore[no-untyped-def]
     """Not one chosen transect: 6 seeded random cuts, started 5 m above the target."""
     cfg, d = placed

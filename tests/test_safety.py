@@ -19,11 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bottomfollow.designer.config import default_config, load_config
+from bottomfollow.designer.config import default_config
 from bottomfollow.designer.controller.flags import FLAGS
 from bottomfollow.designer.controller.params import controller_params
 from bottomfollow.designer.controller.reference import ReferenceController
-from bottomfollow.designer.design import run_design
 from bottomfollow.designer.seabed import bering_transect, monterey_canyon_transect
 from bottomfollow.designer.sim import Scenario, SimOptions, monte_carlo, simulate
 
@@ -33,8 +32,9 @@ ENVELOPE_DEG = default_config().limits.theta_max_deg
 
 
 @pytest.fixture(scope="module")
-def paper():  # type: ignore[no-untyped-def]
-    return run_design(default_config())
+def paper(default_design):  # type: ignore[no-untyped-def]
+    """The session's default design (tests/conftest.py)."""
+    return default_design
 
 
 @pytest.mark.parametrize("altitude", [1.0, 1.5, 15.0, 35.0, 50.0])
@@ -52,6 +52,7 @@ def test_capture_generated_c(paper, altitude: float) -> None:  # type: ignore[no
     assert m["e_ss_inf"] <= 0.2, m
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("altitude", [1.0, 15.0, 50.0])
 def test_capture_python_reference(paper, altitude: float) -> None:  # type: ignore[no-untyped-def]
     """The Python reference controller in the (Python) loop: the capture phase
@@ -99,6 +100,7 @@ def test_steep_canyon_no_contact(paper, capsys: pytest.CaptureFixture[str]) -> N
     assert m["theta_max_deg"] <= ENVELOPE_DEG, m
 
 
+@pytest.mark.slow
 def test_monte_carlo_with_faults(paper) -> None:  # type: ignore[no-untyped-def]
     """+/-20 % vehicle parameters, 5 % dropouts, 1 % outliers of up to 10 m,
     noise: every run converges and none touches the seabed (20 runs here; the
@@ -113,11 +115,12 @@ def test_monte_carlo_with_faults(paper) -> None:  # type: ignore[no-untyped-def]
     assert j["altitude_min"] > 0.5, j
 
 
-def test_near_seabed_accuracy_kept(paper) -> None:  # type: ignore[no-untyped-def]
+def test_near_seabed_accuracy_kept(sinusoid_design) -> None:  # type: ignore[no-untyped-def]
     """The safety additions cost nothing near the seabed: the sinusoid still
     meets the paper's e_ss_inf = 0.08 m."""
-    cfg = load_config(ROOT / "examples" / "paper_sinusoid.toml")
-    r = simulate(cfg, "sinusoid", "regulator", SimOptions(t_final=1000.0), backend="c")
+    cfg = sinusoid_design.cfg
+    r = simulate(cfg, "sinusoid", "regulator", SimOptions(t_final=1000.0),
+                 design=sinusoid_design, backend="c")
     assert r.metrics["e_ss_inf"] <= 0.08, r.metrics
 
 

@@ -7,12 +7,14 @@ import dataclasses
 import importlib.util
 import json
 import math
-import shutil
+import subprocess
+import types
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from conftest import needs_cc
 
 from bottomfollow.designer import sim as S
 from bottomfollow.designer.cli import sim as cli_sim
@@ -24,13 +26,11 @@ from bottomfollow.designer.controller.baselines import (
     simple_params,
 )
 from bottomfollow.designer.seabed import SeabedError, load_csv
-from bottomfollow.designer.sim import metrics, plants, runspec
+from bottomfollow.designer.sim import core, metrics, plants, runspec
 
 CFG = default_config()
-HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
 HAVE_REGULATOR = all(importlib.util.find_spec(m) is not None for m in (
     "bottomfollow.codegen.render", "bottomfollow.designer.controller.reference"))
-needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
 
 
 def _csv(path: Path, x: np.ndarray, depth: np.ndarray) -> Path:
@@ -49,13 +49,6 @@ def flat(tmp_path_factory: pytest.TempPathFactory) -> Any:
 def ramp(tmp_path_factory: pytest.TempPathFactory) -> Any:
     x = np.arange(0.0, 301.0)
     return load_csv(_csv(tmp_path_factory.mktemp("sb") / "ramp.csv", x, 20.0 + 0.1 * x))
-
-
-@pytest.fixture(scope="module")
-def design() -> Any:
-    from bottomfollow.designer.design import run_design
-
-    return run_design(CFG)
 
 
 class Constant:
@@ -173,7 +166,8 @@ def test_c_and_python_loops_agree(controller: str) -> None:
 
 @needs_cc
 @pytest.mark.skipif(not HAVE_REGULATOR, reason="codegen.render / designer.reference missing")
-def test_c_and_python_loops_agree_regulator(design: Any) -> None:
+def test_c_and_python_loops_agree_regulator(default_design: Any) -> None:
+    design = default_design
     opts = S.SimOptions(t_final=8.0, t_ss=2.0, scenario=S.Scenario.from_config(CFG), seed=2,
                         log_dt=0.05)
     a = S.simulate(CFG, "bering", "regulator", opts, design=design, backend="c")
@@ -320,5 +314,45 @@ def test_cli_exit_codes(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> N
 
 
 @needs_cc
-def test_core_cache_is_reused() -> None:
-    assert S.build_core(None) == S.build_core(None)
+def test_core_cache_is_reused(default_design: Any, tmp_path: Path,
+                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled core is cached per source hash: a second build with the same
+    sources runs no compiler and leaves the library alone; other sources (the
+    regulator's files, or one changed byte in them) give another library."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("BOTTOMFOLLOW_CACHE", str(cache))
+    compiles: list[list[str]] = []
+
+    def counting_run(cmd: list[str], **kw: Any) -> subprocess.CompletedProcess[str]:
+        compiles.append(cmd)
+        return subprocess.run(cmd, **kw)
+
+    def no_run(cmd: list[str], **kw: Any) -> subprocess.CompletedProcess[str]:
+        raise AssertionError(f"the cached core was compiled again: {cmd}")
+
+    def use(run: Any) -> None:  # only the core's subprocess calls, not everyone's
+        monkeypatch.setattr(core, "subprocess", types.SimpleNamespace(
+            run=run, TimeoutExpired=subprocess.TimeoutExpired))
+
+    use(counting_run)
+    lib = S.build_core(None)
+    assert len(compiles) == 1 and lib.parent == cache and lib.is_file()
+    before = lib.stat()
+    use(no_run)
+    assert S.build_core(None) == lib
+    after = lib.stat()
+    assert (after.st_ino, after.st_mtime_ns, after.st_size) == (
+        before.st_ino, before.st_mtime_ns, before.st_size)
+    assert sorted(p.name for p in cache.iterdir()) == [lib.name]  # no build left behind
+    # other sources: a new library each, the first one untouched
+    files = S.make_controller("regulator", CFG, default_design, need_c=True).regulator_files
+    assert files is not None
+    edited = {**files, "bf_controller.c": files["bf_controller.c"] + "/* edited */\n"}
+    use(counting_run)
+    with_reg, with_edit = S.build_core(files), S.build_core(edited)
+    assert len(compiles) == 3
+    assert len({lib, with_reg, with_edit}) == 3
+    assert with_reg.parent == cache and with_edit.parent == cache
+    assert lib.stat().st_mtime_ns == before.st_mtime_ns
+    use(no_run)
+    assert S.build_core(files) == with_reg and S.build_core(edited) == with_edit

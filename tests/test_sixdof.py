@@ -6,11 +6,11 @@ import argparse
 import dataclasses
 import json
 import math
-import shutil
 from typing import Any
 
 import numpy as np
 import pytest
+from conftest import HAVE_CC, needs_cc
 
 from bottomfollow.designer import sim as S
 from bottomfollow.designer.cli import sim as cli_sim
@@ -19,9 +19,7 @@ from bottomfollow.designer.seabed import bering_transect
 from bottomfollow.designer.sim import sixdof as X
 
 CFG = default_config()
-SIN_CFG = load_config("examples/paper_sinusoid.toml")
-HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
-needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
+SIN_CFG = load_config("paper_sinusoid")
 PAPER = X.SixDofParams.paper_assumptions()
 
 
@@ -119,7 +117,7 @@ def test_heading_autopilot_and_roll() -> None:
 
 def test_python_backend_refuses_and_auto_picks_c() -> None:
     opts = S.SimOptions(t_final=5.0, plant="6dof")
-    with pytest.raises(S.SimulationError, match="C back end"):
+    with pytest.raises(ConfigError, match="C back end only"):  # a usage error (exit 2)
         S.simulate(CFG, bering_transect(), "simple", opts, backend="python")
     if HAVE_CC:
         r = S.simulate(CFG, bering_transect(), "simple", opts, backend="auto")
@@ -133,11 +131,9 @@ def test_python_backend_refuses_and_auto_picks_c() -> None:
 
 
 @pytest.fixture(scope="module")
-def setups() -> dict[str, Any]:
-    from bottomfollow.designer.design import run_design
-
-    return {"real": S.make_controller("regulator", CFG, run_design(CFG)),
-            "sin": S.make_controller("regulator", SIN_CFG, run_design(SIN_CFG))}
+def setups(default_design: Any, sinusoid_design: Any) -> dict[str, Any]:
+    return {"real": S.make_controller("regulator", CFG, default_design),
+            "sin": S.make_controller("regulator", SIN_CFG, sinusoid_design)}
 
 
 def _pair(cfg: Any, seabed: Any, setup: Any, prm: X.SixDofParams
@@ -148,6 +144,7 @@ def _pair(cfg: Any, seabed: Any, setup: Any, prm: X.SixDofParams
     return vert, six
 
 
+@pytest.mark.slow
 @needs_cc
 def test_bering_6dof_vs_vertical(setups: dict[str, Any]) -> None:
     """Bering transect, capture from 30 m: with the paper's inner-loop assumptions the
@@ -163,6 +160,7 @@ def test_bering_6dof_vs_vertical(setups: dict[str, Any]) -> None:
     assert m6["altitude_min"] > 4.5
 
 
+@pytest.mark.slow
 @needs_cc
 def test_sinusoid_6dof_vs_vertical(setups: dict[str, Any]) -> None:
     """The paper's sinusoid (45 deg slopes): converges; e_ss_inf 0.105 against 0.029 m,
@@ -174,6 +172,7 @@ def test_sinusoid_6dof_vs_vertical(setups: dict[str, Any]) -> None:
     assert float(np.abs(six.log["z"] - vert.log["z"]).max()) < 0.7
 
 
+@pytest.mark.slow
 @needs_cc
 def test_remus100_fins_cannot_hold_the_pitch(setups: dict[str, Any]) -> None:
     """With Fossen's REMUS 100 fins at 0.5 m/s the stern planes give at most

@@ -1,0 +1,57 @@
+"""Shared fixtures: the designs several test modules use, built once per session.
+
+A :class:`~bottomfollow.designer.design.Design` is immutable in practice
+(frozen dataclasses holding numpy arrays and CasADi functions): tests read
+them and must not modify them (no in-place writes to ``design.gains.K``,
+``design.table.data`` ...), since every module sees the same object.
+
+Long tests carry ``@pytest.mark.slow`` (registered in ``pyproject.toml``):
+``python3 -m pytest`` runs everything, ``python3 -m pytest -m "not slow"`` is
+the quick suite.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+
+import pytest
+
+from bottomfollow.designer.config import Config, Exo, GainMode, default_config, load_config
+from bottomfollow.designer.design import Design, run_design
+
+#: A C compiler for the simulation core (it uses ``$CC``, else ``cc``, else ``gcc``).
+HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
+needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
+
+
+def n2_config() -> Config:
+    """N = 2, T_x = 100 m, amplitude 8 m, LQR gains (CHEBYSHEV tensor table)."""
+    cfg = default_config()
+    return dataclasses.replace(cfg, name="n2_lqr", exo=Exo(N=2, T_x=100.0, amplitude=8.0),
+                               gains=dataclasses.replace(cfg.gains, mode=GainMode.LQR))
+
+
+@pytest.fixture(scope="session")
+def default_design() -> Design:
+    """The paper's design, ``run_design(default_config())`` (= ``examples/paper_real.toml``):
+    N = 1, T_x = 100, Table 2 gains, ORBIT table."""
+    return run_design(default_config())
+
+
+@pytest.fixture(scope="session")
+def sinusoid_design() -> Design:
+    """``examples/paper_sinusoid.toml``: N = 1, T_x = 2 pi / 0.2."""
+    return run_design(load_config("paper_sinusoid"))
+
+
+@pytest.fixture(scope="session")
+def real_seabed_design() -> Design:
+    """``examples/real_seabed.toml``: the paper's design with the placed seabed observer."""
+    return run_design(load_config("real_seabed"))
+
+
+@pytest.fixture(scope="session")
+def n2() -> Design:
+    """:func:`n2_config` designed (about 15 s: mark the tests that need it ``slow``)."""
+    return run_design(n2_config())
