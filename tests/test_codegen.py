@@ -67,6 +67,7 @@ from bottomfollow.designer.design import Design
 from bottomfollow.designer.seabed import monterey_flank_transect, portsmouth_transect
 
 ROOT = Path(__file__).resolve().parents[1]
+CSRC = Path(__file__).resolve().parent / "csrc"
 TOL_DOUBLE = 1e-12
 TOL_FLOAT = 1e-4
 REALS = ("double", "float")
@@ -283,38 +284,7 @@ def test_ubsan_hostile_program(paper: Design, tmp_path: Path) -> None:
     """A C program feeding NaN/Inf/huge/denormal inputs, built with UBSan (no recover)."""
     src = ch.write_sources(render_controller(paper), tmp_path)
     prog = tmp_path / "hostile.c"
-    prog.write_text(r"""#include "bf_controller.h"
-#include <math.h>
-int main(void)
-{
-    const bf_real v[] = { (bf_real)NAN, (bf_real)INFINITY, -(bf_real)INFINITY,
-                          BF_R(1e30), BF_R(-1e30), BF_R(1e-40), BF_R(0.0), BF_R(-0.0),
-                          BF_R(-5.0), BF_R(30.0), BF_R(5.0), BF_R(100.0), BF_R(1e4),
-                          BF_R(-1e4) };
-    const size_t n = sizeof v / sizeof v[0];
-    size_t i, j, k;
-    int bad = 0;
-    bf_controller c;
-    bf_real u, q;
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j < n; ++j) {
-            bf_init(&c, v[i], v[j]);
-            for (k = 0; k < 2 * n * n; ++k) {
-                (void)bf_step(&c, v[(k + i) % n], v[(k / n + j) % n], (int)(k % 3 == 0), &u, &q);
-                if (!(u >= -BF_U_MAX && u <= BF_U_MAX && q >= -BF_Q_MAX && q <= BF_Q_MAX)) {
-                    bad = 1;
-                }
-            }
-        }
-    }
-    if (bf_step(NULL, BF_R(1.0), BF_R(1.0), 1, &u, &q) != BF_FLAG_BAD_ARGUMENT) {
-        bad = 1;
-    }
-    bf_init(NULL, BF_R(1.0), BF_R(1.0));
-    (void)bf_step(&c, BF_R(1.0), BF_R(1.0), 1, NULL, NULL);
-    return bad;
-}
-""", encoding="utf-8")
+    prog.write_bytes((CSRC / "hostile.c").read_bytes())
     for cc in ("gcc", "clang"):
         path = ch.compiler(cc)
         if path is None:
@@ -336,11 +306,7 @@ def test_cmake_add_subdirectory(paper: Design, tmp_path: Path) -> None:
     if cmake is None:
         pytest.skip("cmake not installed")
     write_controller(paper, tmp_path / "bf")
-    (tmp_path / "main.c").write_text(
-        '#include "bf_controller.h"\nint main(void) { bf_controller c; bf_real u, q;\n'
-        '  bf_init(&c, BF_R(30.0), BF_R(18.0));\n'
-        '  (void)bf_step(&c, BF_R(30.0), BF_R(18.0), 1, &u, &q);\n'
-        '  return (u > BF_R(0.0) && u <= BF_U_MAX) ? 0 : 1; }\n', encoding="utf-8")
+    shutil.copy(CSRC / "cmake_main.c", tmp_path / "main.c")
     (tmp_path / "CMakeLists.txt").write_text(
         "cmake_minimum_required(VERSION 3.10)\nproject(parent C)\n"
         "add_subdirectory(bf)\nadd_executable(app main.c)\n"

@@ -179,11 +179,7 @@ def test_fuzz_generated_under_sanitizers() -> None:
 def test_fuzz_driver_catches_a_bad_controller(tmp_path: Path) -> None:
     """Negative control: a controller that returns NaN makes the driver fail."""
     shutil.copy(ROOT / "generated" / "bf_controller.h", tmp_path / "bf_controller.h")
-    (tmp_path / "bf_controller.c").write_text(
-        '#include "bf_controller.h"\n#include <math.h>\n'
-        "void bf_init(bf_controller *c, bf_real d, bf_real a) { (void)c; (void)d; (void)a; }\n"
-        "int bf_step(bf_controller *c, bf_real d, bf_real a, int f, bf_real *u, bf_real *q)\n"
-        "{ (void)c; (void)a; (void)f; *u = d; *q = (bf_real)NAN; return 0; }\n")
+    shutil.copy(ROOT / "tests" / "csrc" / "nan_controller.c", tmp_path / "bf_controller.c")
     r = subprocess.run([sys.executable, str(FUZZ / "run_fuzz.py"), "--steps", "1000",
                         "--src", str(tmp_path)], capture_output=True, text=True, check=False)
     assert r.returncode != 0
