@@ -298,6 +298,100 @@ class Safety:
     floor_m: float = 1.0
 
 
+#: Names of the sensor presets of :mod:`bottomfollow.designer.sim.sensors` (the
+#: preset numbers and their sources live there; ``tests/test_sensors.py`` checks
+#: that both lists agree).
+SENSOR_PRESETS = ("ideal", "imagenex852", "ping2", "psa916")
+
+#: Values ``no_return`` takes: what the echo sounder reports without an echo.
+SENSOR_NO_RETURN = ("zero", "max_range", "nan")
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """The sensors the design assumes (``[sensor]``): a preset plus overrides.
+
+    Stored for the design (which does not use it yet); the simulator's
+    ``--sensor`` picks the instrument the plant measures with. ``preset`` is
+    one of :data:`SENSOR_PRESETS`; every other key, when given, replaces the
+    preset's value (units and meaning: :class:`designer.sim.sensors.EchoSounder`,
+    ``Ahrs`` and ``DepthSensor``; ``pitch_*`` are the AHRS's, ``depth_*`` the
+    depth sensor's). ``None``: the preset's value.
+    """
+
+    preset: str = "ideal"
+    mount_deg: float | None = None
+    beam_deg: float | None = None
+    n_rays: int | None = None
+    min_range_m: float | None = None
+    max_range_m: float | None = None
+    rate_hz: float | None = None
+    sound_speed_mps: float | None = None
+    processing_delay_s: float | None = None
+    noise_m: float | None = None
+    noise_rel: float | None = None
+    dropout_prob: float | None = None
+    no_return: str | None = None
+    outlier_prob: float | None = None
+    outlier_m: float | None = None
+    sidelobe_deg: float | None = None
+    sidelobe_incidence_deg: float | None = None
+    pitch_noise_deg: float | None = None
+    pitch_bias_deg: float | None = None
+    depth_noise_m: float | None = None
+    depth_rate_hz: float | None = None
+
+    def overrides(self) -> dict[str, Any]:
+        """The keys given (not ``None``), without ``preset``."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name != "preset" and getattr(self, f.name) is not None}
+
+
+def check_sensor_value(name: str, key: str, value: Any) -> None:
+    """The range rule of one sensor field (``key``, see :class:`Sensor`); ``name`` is
+    the field as the user wrote it (``sensor.beam_deg``).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``name``: beam width outside ``[0, 90)`` deg (0 = pencil beam),
+        mount angle beyond +/-45 deg, fewer than 3 rays, a negative range, rate,
+        latency, noise or probability, a probability above 1, a non-positive
+        sound speed or rate, an unknown ``no_return``.
+    """
+    if key == "no_return":
+        if value not in SENSOR_NO_RETURN:
+            raise ConfigError(name, f"unknown value {value!r}; choose one of "
+                              + ", ".join(repr(v) for v in SENSOR_NO_RETURN))
+        return
+    if key in ("rate_hz", "depth_rate_hz") and value is None:
+        return  # the configuration's sampling period
+    if key == "n_rays":
+        if isinstance(value, bool) or not isinstance(value, int) or not 3 <= value <= 101:
+            raise ConfigError(name, f"must be an integer in [3, 101], got {value!r}")
+        return
+    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+        raise ConfigError(name, f"expected a number, got {value!r}")
+    v = float(value)
+    if key == "beam_deg" and not 0.0 <= v < 90.0:
+        raise ConfigError(name, f"full beam width must be in [0, 90) deg (0 = pencil), got {v:g}")
+    if key == "mount_deg" and not abs(v) <= 45.0:
+        raise ConfigError(name, f"mount angle must be within +/-45 deg, got {v:g}")
+    if key == "sidelobe_deg" and not 0.0 <= v < 90.0:
+        raise ConfigError(name, f"must be in [0, 90) deg (0 = no side lobe), got {v:g}")
+    if key == "sidelobe_incidence_deg" and not 0.0 <= v <= 90.0:
+        raise ConfigError(name, f"must be in [0, 90] deg, got {v:g}")
+    if key in ("rate_hz", "depth_rate_hz", "sound_speed_mps", "max_range_m") and not v > 0.0:
+        raise ConfigError(name, f"must be > 0, got {v:g}")
+    if key in ("min_range_m", "processing_delay_s", "noise_m", "noise_rel", "outlier_m",
+               "pitch_noise_deg", "depth_noise_m", "dropout_prob", "outlier_prob") and v < 0.0:
+        raise ConfigError(name, f"must be >= 0, got {v:g}")
+    if key in ("dropout_prob", "outlier_prob") and v > 1.0:
+        raise ConfigError(name, f"is a probability, must be <= 1, got {v:g}")
+    if key != "sound_speed_mps" and not math.isfinite(v):
+        raise ConfigError(name, f"must be finite, got {v!r}")
+
+
 @dataclass(frozen=True)
 class Config:
     """A complete design configuration."""
@@ -313,6 +407,7 @@ class Config:
     autopilot: Autopilot = field(default_factory=Autopilot)
     disturbance: Disturbance = field(default_factory=Disturbance)
     safety: Safety = field(default_factory=Safety)
+    sensor: Sensor = field(default_factory=Sensor)
 
     @property
     def method(self) -> CollocationMethod:
@@ -374,6 +469,7 @@ _SECTIONS: dict[str, type] = {
     "autopilot": Autopilot,
     "disturbance": Disturbance,
     "safety": Safety,
+    "sensor": Sensor,
 }
 
 
@@ -465,6 +561,9 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
         if not isinstance(value, dict):
             raise ConfigError(sec, "expected a table [" + sec + "]")
         cls = _SECTIONS[sec]
+        if cls is Sensor:
+            sections[sec] = _sensor_section(value)
+            continue
         defaults = cls()
         fields = {f.name for f in dataclasses.fields(cls)}
         kwargs: dict[str, Any] = {}
@@ -488,9 +587,31 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
         autopilot=Autopilot(**sections.get("autopilot", {})),
         disturbance=Disturbance(**sections.get("disturbance", {})),
         safety=Safety(**sections.get("safety", {})),
+        sensor=Sensor(**sections.get("sensor", {})),
     )
     validate(cfg)
     return cfg
+
+
+def _sensor_section(value: dict[str, Any]) -> dict[str, Any]:
+    """``[sensor]``: ``preset`` (a name of :data:`SENSOR_PRESETS`) and overrides."""
+    fields = {f.name for f in dataclasses.fields(Sensor)}
+    out: dict[str, Any] = {}
+    for key, v in value.items():
+        name = f"sensor.{key}"
+        if key not in fields:
+            raise ConfigError(name, "unknown key; known keys: " + ", ".join(sorted(fields)))
+        if key == "preset":
+            if v not in SENSOR_PRESETS:
+                raise ConfigError(name, f"unknown preset {v!r}; choose one of "
+                                  + ", ".join(SENSOR_PRESETS))
+        elif key in ("no_return", "n_rays"):
+            check_sensor_value(name, key, v)
+        else:
+            v = _number(name, v)
+            check_sensor_value(name, key, v)
+        out[key] = v
+    return out
 
 
 def _gains(kw: dict[str, Any], exo: Exo) -> Gains:

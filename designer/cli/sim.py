@@ -29,6 +29,7 @@ from bottomfollow.designer.sim import (
     SimResult,
     check_dask_address,
     monte_carlo,
+    sensors,
     simulate,
 )
 from bottomfollow.designer.sim.sixdof import SixDofParams
@@ -64,6 +65,12 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    "with its surge, pitch-rate and heading inner loops, REMUS 100 numbers; C "
                    "back end) or 6dof-paper (the same with the paper's autopilot assumptions: "
                    "fin authority, pure pitch moment, fast thrust; see README)")
+    p.add_argument("--sensor", default="ideal", metavar="NAME",
+                   help="echo-sounder model the plant measures with: ideal (default: the "
+                   "vertical distance below the vehicle, the paper's assumption) or a real "
+                   "instrument: " + ", ".join(n for n in sensors.PRESETS if n != "ideal")
+                   + " (body-mounted beam, cone, rate, latency, noise, no-return value; "
+                   "the controller receives the raw range along the beam)")
 
 
 def register(subparsers: Any) -> None:
@@ -107,8 +114,10 @@ def _inputs(args: argparse.Namespace) -> tuple[Config, Seabed, SimOptions]:
     if not (math.isfinite(t_final) and t_final > 0):
         raise ConfigError("--t-final", f"must be a positive number of seconds, got {t_final!r}")
     scenario = Scenario.from_config(cfg) if getattr(args, "disturbances", False) else Scenario()
+    sensors.from_config(cfg)  # validate [sensor] (the design's instrument; not used yet)
+    sensor = sensors.resolve(str(getattr(args, "sensor", "ideal") or "ideal"))
     opts = SimOptions(t_final=t_final, t_ss=getattr(args, "t_ss", None),
-                      z0=getattr(args, "z0", None), scenario=scenario,
+                      z0=getattr(args, "z0", None), scenario=scenario, sensor=sensor,
                       seed=int(getattr(args, "seed", 0) or 0),
                       plant=Plant.parse(_plant_name(args).removesuffix("-paper")),
                       sixdof=SixDofParams.paper_assumptions()
@@ -158,13 +167,16 @@ def _summary(cfg: Config, res: SimResult) -> str:
     m = res.metrics
     lines = [
         f"bottomfollow simulate '{cfg.name}': controller {res.controller}, seabed "
-        f"{res.seabed}, z(0) = {res.z0:.2f} m, plant {res.plant}, backend {res.backend} "
+        f"{res.seabed}, z(0) = {res.z0:.2f} m, plant {res.plant}, sensor {res.sensor}, "
+        f"backend {res.backend} "
         f"({res.wall_s:.2f} s)",
         f"  window [{m['t_ss']:g}, {m['t_f']:g}] s: ||e||_2 = {_fmt(m['e_ss_2'])} m s^0.5, "
         f"||e||_inf = {_fmt(m['e_ss_inf'])} m, rms = {_fmt(m['e_ss_rms'])} m",
         f"  altitude min {_fmt(m['altitude_min'])} m, |pitch| max "
         f"{_fmt(m['theta_max_deg'], '.1f')} deg, q_ref saturated "
         f"{100 * m['q_saturated_fraction']:.1f} % of the time",
+        f"  pitch activity on the window: q_ref rms {_fmt(m['q_ref_rms'])} rad/s, "
+        f"pitch rms {_fmt(m['theta_rms_deg'], '.2f')} deg",
         f"  converged: {'yes' if m['converged'] else 'NO'}"
         + (" (seabed contact)" if m["contact"] else "")
         + (" (diverged)" if m["diverged"] else ""),
@@ -206,13 +218,15 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 def _mc_summary(cfg: Config, res: MonteCarloResult) -> str:
     j = res.to_json()
     lines = [f"bottomfollow montecarlo '{cfg.name}': {res.runs} runs, controller "
-             f"{res.controller}, seabed {res.seabed}, +/-{100 * res.spread:g} %, seed "
+             f"{res.controller}, seabed {res.seabed}, sensor {res.sensor}, "
+             f"+/-{100 * res.spread:g} %, seed "
              f"{res.seed}, {res.workers} workers"
              + (f" on dask {res.dask_address}" if res.backend == "dask" else "")
              + f", {res.wall_s:.1f} s",
              f"  converged: {100 * j['converged_fraction']:.1f} %",
              "  index          mean       var        min        max"]
-    for key, label in (("e_ss_2", "||e_ss||_2  "), ("e_ss_inf", "||e_ss||_inf")):
+    for key, label in (("e_ss_2", "||e_ss||_2  "), ("e_ss_inf", "||e_ss||_inf"),
+                       ("q_ref_rms", "q_ref rms   "), ("theta_rms_deg", "pitch rms   ")):
         s = j[key]
         lines.append(f"  {label} " + " ".join(f"{_fmt(s[k]):>10}" for k in
                                               ("mean", "var", "min", "max")))

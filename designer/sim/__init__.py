@@ -33,15 +33,21 @@ position, depth, body heave, pitch, surge, pitch rate); the altimeter stays
 vertical in NED. ``b_u``, ``b_q`` add to ``u'``, ``q'`` and ``w_c`` to the
 depth rate, as here.
 
-Altitude: ``h = z_s(x) - z``, the *vertical* distance from the vehicle to the
-seabed below it (the echo sounder is taken as pointing straight down in NED).
+Altitude: with the default sensor ``ideal``, ``h = z_s(x) - z``, the *vertical*
+distance from the vehicle to the seabed below it (the echo sounder is taken as
+pointing straight down in NED). ``SimOptions.sensor`` (``--sensor``) picks a
+real instrument instead (:mod:`.sensors`: a beam fixed to the hull, ray-cast
+against the seabed, with its rate, latency, noise, blanking and maximum range,
+no-return value and side lobes; an AHRS and a depth sensor); the controller
+then receives the raw range along the beam through the same altitude input.
 
 Multi-rate loop (design notes, item 10): the plant is integrated by RK4 at
 ``dt_plant`` (1 ms); the controller runs every ``dt_control`` (10 ms) with a
 zero-order hold on ``(u_ref, q_ref)``; depth is measured at every control
 step; the altimeter gives a sample every ``dt_altimeter`` (100 ms), passed
 with ``altitude_fresh = 1`` (between samples the last sample is passed with
-``altitude_fresh = 0``). The controller is initialised (``init``) from the
+``altitude_fresh = 0``); with a real sensor, one ping every ``1 / rate_hz``,
+delivered after its latency (:mod:`.sensors`). The controller is initialised (``init``) from the
 first measurements at ``t = 0`` and stepped at ``t = 0, dt, 2 dt, ...``.
 
 Two back ends compute the same thing:
@@ -64,20 +70,29 @@ every plant step; the steady-state window is ``[t_ss, t_f]`` (default
 ``e_ss_2 = sqrt(int e^2 dt)`` (trapezoidal rule), ``e_ss_inf = max |e|``,
 ``e_ss_rms = e_ss_2 / sqrt(t_f - t_ss)``. ``altitude_min`` and
 ``theta_max_deg`` are over the whole run (safety figures); the ``*_ss``
-variants over the window. ``converged`` = every state stayed finite, the
-vehicle never touched the seabed (true altitude > 0 at every plant step), and
-``max |e|`` over the last quarter of the window is at most ``converge_tol``
-(default ``0.5 h_d``).
+variants over the window. Pitch activity on the window: ``q_ref_rms`` (rad/s,
+over the control steps) and ``theta_rms_deg`` (over the plant samples).
+``converged`` = every state stayed finite, the vehicle never touched the
+seabed (true altitude > 0 at every plant step), and ``max |e|`` over the last
+quarter of the window is at most ``converge_tol`` (default ``0.5 h_d``).
 
-Modules, from the bottom up: :mod:`.scenario` (options), :mod:`.sixdof` (the
-6-DOF parameters), :mod:`.layout` (the layouts shared with C), :mod:`.runspec`,
-:mod:`.metrics`, :mod:`.plants` and :mod:`.loop` (the Python back end),
-:mod:`.core` (the C back end, sources in ``csrc/``), :mod:`.controllers`,
-:mod:`.run` (:func:`simulate`), :mod:`.dask` and :mod:`.montecarlo`.
+Modules, from the bottom up: :mod:`.sixdof` (the 6-DOF parameters),
+:mod:`.layout` (the layouts shared with C), :mod:`.sensors` (the sensor
+models), :mod:`.scenario` (options), :mod:`.runspec`, :mod:`.metrics`,
+:mod:`.plants` and :mod:`.loop` (the Python back end), :mod:`.core` (the C back
+end, sources in ``csrc/``), :mod:`.controllers`, :mod:`.run` (:func:`simulate`),
+:mod:`.dask` and :mod:`.montecarlo`.
 """
 
 from bottomfollow.designer.sim.controllers import ControllerSetup, make_controller
-from bottomfollow.designer.sim.core import build_core, cache_dir, core_source, run_c, sixdof_rhs_c
+from bottomfollow.designer.sim.core import (
+    build_core,
+    cache_dir,
+    core_source,
+    run_c,
+    sixdof_rhs_c,
+    sounder_cast_c,
+)
 from bottomfollow.designer.sim.dask import DASK_TIMEOUT_S, check_dask_address
 from bottomfollow.designer.sim.layout import CTRL_KIND, LOG_COLUMNS, M_FIELDS, P_FIELDS, M, P
 from bottomfollow.designer.sim.loop import run_python
@@ -101,6 +116,8 @@ from bottomfollow.designer.sim.scenario import (
     SimulationError,
     default_initial_depth,
 )
+from bottomfollow.designer.sim.sensors import PRESETS as SENSOR_PRESETS
+from bottomfollow.designer.sim.sensors import Ahrs, DepthSensor, EchoSounder, NoReturn, Sensors
 
 __all__ = [
     "BACKENDS", "CONTROLLERS", "CTRL_KIND", "DASK_TIMEOUT_S", "LOG_COLUMNS",
@@ -109,4 +126,6 @@ __all__ = [
     "SimulationError", "build_core", "build_spec", "cache_dir", "check_dask_address",
     "core_source", "default_initial_depth", "finish_metrics", "make_controller", "monte_carlo",
     "perturbed_vehicles", "run_c", "run_python", "simulate", "sixdof_rhs_c",
+    "SENSOR_PRESETS", "Ahrs", "DepthSensor", "EchoSounder", "NoReturn", "Sensors",
+    "sounder_cast_c",
 ]

@@ -25,8 +25,8 @@ from bottomfollow.designer.sim.runspec import RunSpec
 from bottomfollow.designer.sim.scenario import SimulationError
 
 #: The hand-written C of the core, compiled together (package data, ``csrc/``).
-CORE_SOURCES = ("sim_core.c", "plants.c", "baselines.c")
-CORE_HEADERS = ("sim_common.h", "plants.h", "baselines.h")
+CORE_SOURCES = ("sim_core.c", "plants.c", "baselines.c", "sensors.c")
+CORE_HEADERS = ("sim_common.h", "plants.h", "baselines.h", "sensors.h")
 
 #: Flags of every core build: strict warnings, as errors.
 CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC")
@@ -122,7 +122,8 @@ def _load(lib_path: str | Path) -> Any:
     if key not in _LIBS:
         lib = ctypes.CDLL(key)
         dp = ctypes.POINTER(ctypes.c_double)
-        lib.sim_run.argtypes = [dp, dp, dp, ctypes.c_long, dp, dp, dp, dp, dp, ctypes.c_long]
+        lib.sim_run.argtypes = [dp, dp, dp, ctypes.c_long, dp, dp, dp, dp, dp, dp, dp,
+                                ctypes.c_long]
         lib.sim_run.restype = ctypes.c_int
         lib.sim_abi_version.restype = ctypes.c_int
         lib.sim_has_regulator.restype = ctypes.c_int
@@ -152,6 +153,21 @@ def sixdof_rhs_c(lib_path: str | Path, sp: np.ndarray, s: np.ndarray, u_ref: flo
     return out
 
 
+def sounder_cast_c(lib_path: str | Path, spec: RunSpec, x: float, z: float,
+                   theta: float) -> float:
+    """The C core's echo-sounder ray caster (``sim_sounder_cast``) on ``spec``'s seabed
+    and sensor, for tests against :func:`designer.sim.sensors.cast` (``inf``: no return)."""
+    lib = _load(lib_path)
+    fn = lib.sim_sounder_cast
+    dp = ctypes.POINTER(ctypes.c_double)
+    fn.argtypes = [dp, dp, ctypes.c_long, ctypes.c_double, ctypes.c_double, ctypes.c_double]
+    fn.restype = ctypes.c_double
+    Pv = np.ascontiguousarray(spec.P, dtype=float)
+    sb = np.ascontiguousarray(spec.seabed, dtype=float)
+    return float(fn(_ptr(Pv), _ptr(sb), ctypes.c_long(sb.shape[0]), ctypes.c_double(x),
+                    ctypes.c_double(z), ctypes.c_double(theta)))
+
+
 def run_c(spec: RunSpec, lib_path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Run ``spec`` in the compiled core; returns the accumulators and the log."""
     lib = _load(lib_path)
@@ -162,12 +178,18 @@ def run_c(spec: RunSpec, lib_path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     log = np.zeros((max(rows, 1), len(LOG_COLUMNS)))
     Mv = np.zeros(len(M_FIELDS))
     arrays = [np.ascontiguousarray(a, dtype=float) for a in
-              (Pv, spec.dist, spec.seabed, spec.noise_depth, spec.alt_add, spec.ctrl_params)]
+              (Pv, spec.dist, spec.seabed, spec.noise_depth, spec.alt_add, spec.ctrl_params,
+               spec.ping, spec.pitch_add)]
     if spec.ctrl_params.size == 0:
         arrays[5] = np.zeros(1)
+    n_pings = (n_ctrl + int(Pv[P["n_alt"]]) - 1) // int(Pv[P["n_alt"]])
+    if arrays[6].shape != (n_pings, 4) or (Pv[P["sn_ahrs"]] != 0.0
+                                           and arrays[7].shape[0] < n_ctrl):
+        raise SimulationError("run spec: sensor arrays do not match the run")
     got = lib.sim_run(_ptr(arrays[0]), _ptr(arrays[1]), _ptr(arrays[2]),
                       ctypes.c_long(arrays[2].shape[0]), _ptr(arrays[3]), _ptr(arrays[4]),
-                      _ptr(arrays[5]), _ptr(Mv), _ptr(log), ctypes.c_long(rows))
+                      _ptr(arrays[5]), _ptr(arrays[6]), _ptr(arrays[7]), _ptr(Mv),
+                      _ptr(log), ctypes.c_long(rows))
     if got < 0:
         raise SimulationError(f"simulation core cannot run controller {spec.controller!r}")
     return Mv, log[:got]

@@ -11,7 +11,7 @@ from bottomfollow.designer.controller.flags import c_defines
 from bottomfollow.designer.sim.sixdof import SD_FIELDS
 
 #: Version of the core's C interface (``sim_abi_version``): bump it when the layouts change.
-SIM_ABI = 9
+SIM_ABI = 10
 
 #: Columns of the log (one row per ``log_dt``, at control instants, after the
 #: controller's step). ``z_s_est`` is the seabed depth the controller believes
@@ -30,6 +30,14 @@ P_FIELDS = (
     # 6-DOF plant (designer/sixdof.py): 0 = vertical plane, 1 = 6-DOF; then its
     # packed parameters (layout sixdof.SD_FIELDS; zeros for the vertical plant)
     "plant", *(f"sd_{name}" for name in SD_FIELDS),
+    # sensors (designer/sim/sensors.py, pack): control steps per depth sample; the
+    # echo sounder (vertical altimeter flag, mount angle and beam half-width (rad),
+    # rays, min/max range (m), sound speed (m/s), processing delay (s), noise
+    # (m, fraction), dropout probability, no-return value, outlier probability and
+    # size (m), side-lobe angle (rad) and cosine of its incidence limit); AHRS flag
+    "n_depth", "sn_vertical", "sn_mount", "sn_half", "sn_n_rays", "sn_rmin", "sn_rmax",
+    "sn_c", "sn_delay", "sn_noise", "sn_noise_rel", "sn_drop", "sn_noret", "sn_out_p",
+    "sn_out_m", "sn_sl", "sn_sl_cos", "sn_ahrs",
 )
 P = {name: i for i, name in enumerate(P_FIELDS)}
 
@@ -38,6 +46,9 @@ M_FIELDS = (
     "sum_e2", "max_e", "n_win", "alt_min", "th_max", "alt_min_ss", "th_max_ss", "e_end_max",
     "contact", "diverged", "t_reached", "sum_e", "t_contact", "flags_or", "n_qsat", "x_final",
     "e_prev", "in_win", "t_win0", "z_min", "n_steps", "sum_dq", "n_dq",
+    # pitch activity on the window: sum of q_ref^2 over control steps and their
+    # count; sum of theta^2 over plant samples (count: n_win)
+    "sum_q2", "n_q2", "sum_th2",
 )
 M = {name: i for i, name in enumerate(M_FIELDS)}
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -12,6 +13,7 @@ from bottomfollow.designer.sim.metrics import _acc, _acc_init
 from bottomfollow.designer.sim.plants import _PyPlant
 from bottomfollow.designer.sim.runspec import RunSpec
 from bottomfollow.designer.sim.scenario import SimulationError
+from bottomfollow.designer.sim.sensors import delay_steps, measure
 
 
 def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -47,16 +49,28 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
     n_plant = 0
     u_ref = q_ref = 0.0
     diverged = False
+    n_depth = int(Pv[P["n_depth"]])
+    has_ahrs = Pv[P["sn_ahrs"]] != 0.0
+    pending: deque[tuple[int, float]] = deque()  # (delivery step, range): the ring buffer
+    depth = math.nan
     for k in range(n_ctrl):
         tk = (k * n_sub) * dtp
         dlo = dhi
         dhi = plant.dist(((k + 1) * n_sub) * dtp)
-        depth = s[1] + float(spec.noise_depth[k])
-        fresh = 1 if k % n_alt == 0 else 0
-        if fresh:
-            alt = plant.seabed(s[0]) - s[1] + float(spec.alt_add[k // n_alt])
+        if k % n_depth == 0:
+            depth = s[1] + float(spec.noise_depth[k])
+        if k % n_alt == 0:  # a ping, delivered after its latency
+            val, travel = measure(Pv, spec.seabed, s[0], s[1], s[3], spec.ping[k // n_alt],
+                                  float(spec.alt_add[k // n_alt]))
+            pending.append((k + delay_steps(Pv, travel), val))
+            if k == 0:
+                alt = val  # the controller starts from the first ping, undelayed
+        fresh = 0
+        while pending and pending[0][0] <= k:
+            alt = pending.popleft()[1]
+            fresh = 1
         if uses_pitch:
-            controller.set_pitch(s[3])
+            controller.set_pitch(s[3] + float(spec.pitch_add[k]) if has_ahrs else s[3])
         if k == 0:
             controller.init(depth, alt)
         out = controller.step(depth, alt, fresh)
@@ -66,6 +80,9 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
         if k > 0 and tk >= Pv[P["t_ss"]] - 1e-9:
             Mv[M["sum_dq"]] += abs(q_ref - q_last)
             Mv[M["n_dq"]] += 1.0
+        if tk >= Pv[P["t_ss"]] - 1e-9:
+            Mv[M["sum_q2"]] += q_ref * q_ref
+            Mv[M["n_q2"]] += 1.0
         Mv[M["flags_or"]] = float(int(Mv[M["flags_or"]]) | flags)
         if abs(q_ref) >= q_sat:
             Mv[M["n_qsat"]] += 1.0

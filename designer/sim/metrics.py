@@ -25,12 +25,14 @@ class SimResult:
     wall_s: float
     warnings: list[str] = field(default_factory=list)
     plant: str = "vertical"
+    sensor: str = "ideal"
 
     def to_json(self) -> dict[str, Any]:
         """The ``simulate --json`` object (``docs/interfaces.md`` keys first)."""
         out = dict(self.metrics)
         out.update({"controller": self.controller, "seabed": self.seabed,
-                    "backend": self.backend, "plant": self.plant, "z0": self.z0,
+                    "backend": self.backend, "plant": self.plant, "sensor": self.sensor,
+                    "z0": self.z0,
                     "wall_s": round(self.wall_s, 4),
                     "warnings": list(self.warnings)})
         cleaned: dict[str, Any] = _json_clean(out)
@@ -55,7 +57,13 @@ def _json_clean(obj: Any) -> Any:
 
 
 def finish_metrics(Mv: np.ndarray, spec: RunSpec, converge_tol: float) -> dict[str, Any]:
-    """The metrics dictionary from the accumulators."""
+    """The metrics dictionary from the accumulators.
+
+    Besides the error and safety figures (package docstring): ``q_ref_rms``
+    (rad/s), the RMS of the pitch-rate reference over the control steps in
+    ``[t_ss, t_f]``, and ``theta_rms_deg``, the RMS pitch over the plant samples
+    in the window (deg); NaN when the run diverged.
+    """
     Pv = spec.P
     dt_c = Pv[P["dt_plant"]] * Pv[P["n_sub"]]
     t_f = Pv[P["n_ctrl"]] * dt_c
@@ -92,6 +100,10 @@ def finish_metrics(Mv: np.ndarray, spec: RunSpec, converge_tol: float) -> dict[s
         "q_saturated_fraction": m["n_qsat"] / max(Pv[P["n_ctrl"]], 1.0),
         "q_ref_activity": m["sum_dq"] / (m["n_dq"] * dt_c) if m["n_dq"] > 0 else float("nan"),
         "flags_or": int(m["flags_or"]),
+        "q_ref_rms": math.sqrt(m["sum_q2"] / m["n_q2"]) if m["n_q2"] > 0 and not diverged
+        else float("nan"),
+        "theta_rms_deg": math.degrees(math.sqrt(m["sum_th2"] / m["n_win"]))
+        if m["n_win"] > 0 and not diverged else float("nan"),
         "window": [float(t_ss), float(t_f)],
     }
 
@@ -121,6 +133,7 @@ def _acc(Mv: list[float], Pv: np.ndarray, t: float, e: float, alt: float, th: fl
             Mv[M["t_win0"]] = t
         Mv[M["e_prev"]] = e
         Mv[M["n_win"]] += 1.0
+        Mv[M["sum_th2"]] += th * th
         if abs(e) > Mv[M["max_e"]]:
             Mv[M["max_e"]] = abs(e)
         if alt < Mv[M["alt_min_ss"]]:

@@ -74,6 +74,7 @@ class MonteCarloResult:
     backend: str = "processes"
     dask_address: str | None = None
     warnings: list[str] = field(default_factory=list)
+    sensor: str = "ideal"
 
     def to_json(self) -> dict[str, Any]:
         """The ``montecarlo --json`` object."""
@@ -84,6 +85,9 @@ class MonteCarloResult:
             "seed": self.seed,
             "e_ss_2": _stats([r["e_ss_2"] for r in self.per_run]),
             "e_ss_inf": _stats([r["e_ss_inf"] for r in self.per_run]),
+            "q_ref_rms": _stats([r["q_ref_rms"] for r in self.per_run]),
+            "theta_rms_deg": _stats([r["theta_rms_deg"] for r in self.per_run]),
+            "sensor": self.sensor,
             "controller": self.controller,
             "seabed": self.seabed,
             "spread": self.spread,
@@ -170,7 +174,8 @@ def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 
         per_run = [results[i] for i in range(runs)]
         return MonteCarloResult(runs, seed, controller, sb.name, spread, n_workers,
                                 time.perf_counter() - t0, per_run, vehicles,
-                                backend="dask", dask_address=address, warnings=warnings)
+                                backend="dask", dask_address=address, warnings=warnings,
+                                sensor=specs[0].sensor)
     n_workers = min(workers or os.cpu_count() or 1, runs)
     tasks = make_tasks((lib,), n_workers)
     if n_workers == 1:
@@ -188,4 +193,5 @@ def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 
     bar.close()
     per_run = [results[i] for i in range(runs)]
     return MonteCarloResult(runs, seed, controller, sb.name, spread, n_workers,
-                            time.perf_counter() - t0, per_run, vehicles, warnings=warnings)
+                            time.perf_counter() - t0, per_run, vehicles, warnings=warnings,
+                            sensor=specs[0].sensor)

@@ -8,6 +8,7 @@ import numpy as np
 
 from bottomfollow.designer.sim.layout import NCOMP, P
 from bottomfollow.designer.sim.runspec import RunSpec
+from bottomfollow.designer.sim.sensors import seabed_depth
 
 # ----------------------------------------------------------- Python loop
 
@@ -27,8 +28,7 @@ class _PyPlant:
         self.lu, self.lq = float(Pv[P["lambda_u"]]), float(Pv[P["lambda_q"]])
         self.dist_arr = spec.dist
         self.has_dist = Pv[P["has_dist"]] != 0.0
-        self.kind = int(Pv[P["seabed_kind"]])
-        self.sb = [float(Pv[P[k]]) for k in ("sb_mean", "sb_amp", "sb_k", "sb_phase", "sb_dx")]
+        self.Pv = Pv
         self.sb_arr = spec.seabed
 
     def dist(self, t: float) -> list[float]:
@@ -66,16 +66,5 @@ class _PyPlant:
         return [s[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(6)]
 
     def seabed(self, x: float) -> float:
-        mean, amp, k, ph, dx = self.sb
-        if self.kind == 1:
-            return mean + amp * math.sin(k * x + ph)
-        arr = self.sb_arr
-        r = x / dx
-        n = arr.shape[0]
-        if r <= 0.0:
-            return float(arr[0])
-        if r >= n - 1:
-            return float(arr[n - 1])
-        i = int(r)
-        f = r - i
-        return float(arr[i]) + f * (float(arr[i + 1]) - float(arr[i]))
+        """Seabed depth (m) at along-track ``x`` (m), as the C core's ``seabed_depth``."""
+        return seabed_depth(self.Pv, self.sb_arr, x)

@@ -114,4 +114,4 @@ def simulate(cfg: Config, seabed: Seabed | str, controller: str = "regulator",
     z0 = float(spec.P[P["z0"]])
     logd = {c: log[:, i].copy() for i, c in enumerate(LOG_COLUMNS)}
     return SimResult(metrics, logd, controller, used, sb.name, z0,
-                     time.perf_counter() - t0, warnings, plant=str(plant))
+                     time.perf_counter() - t0, warnings, plant=str(plant), sensor=spec.sensor)

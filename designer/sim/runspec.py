@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from bottomfollow.designer.config import Config, ConfigError
 from bottomfollow.designer.seabed import Seabed, SeabedError
+from bottomfollow.designer.sim import sensors as sns
 from bottomfollow.designer.sim.layout import CTRL_KIND, DSTRIDE, NCOMP, P_FIELDS
 from bottomfollow.designer.sim.scenario import Plant, Scenario, SimOptions, default_initial_depth
 from bottomfollow.designer.sim.sixdof import SD_FIELDS, SixDofParams
@@ -55,7 +56,12 @@ def _ratio(name: str, big: float, small: float, what: str) -> int:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """Everything both back ends need for one run (plain arrays, picklable)."""
+    """Everything both back ends need for one run (plain arrays, picklable).
+
+    ``ping`` holds the echo sounder's random numbers, ``(pings, 4)``, and
+    ``pitch_add`` the AHRS error per control step (rad), both from
+    :func:`.sensors.draw_ping_randoms`; ``sensor`` is the sensors' name.
+    """
 
     P: np.ndarray
     dist: np.ndarray
@@ -64,6 +70,9 @@ class RunSpec:
     alt_add: np.ndarray
     ctrl_params: np.ndarray
     controller: str
+    ping: np.ndarray = field(default_factory=lambda: np.zeros((1, 4)))
+    pitch_add: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    sensor: str = "ideal"
 
 
 def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions,
@@ -100,9 +109,15 @@ def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions
         if not o.log_dt > 0:
             raise ConfigError("log_dt", f"must be > 0, got {o.log_dt!r}")
         log_every = max(1, int(round(o.log_dt / s.dt_control)))
+    sensors = sns.resolve(o.sensor)
+    sn = sns.pack(sensors, s.dt_control, s.dt_altimeter)
+    n_alt = int(sn["n_alt"])
     rng = np.random.default_rng(o.seed)
     dist = _dist_signals(o.scenario, rng)
     nd, na = _measurement_arrays(o.scenario, rng, n_ctrl, n_alt)
+    ping, pitch_add, depth_noise = sns.draw_ping_randoms(sensors, rng, na.shape[0], n_ctrl)
+    if sensors.depth.noise_m > 0.0:
+        nd = np.ascontiguousarray(nd + depth_noise)
     if seabed.analytic == "sinusoid":
         from bottomfollow.designer.seabed import profile as sbm
         kind = 1.0
@@ -136,6 +151,8 @@ def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions
             name, _, why = str(exc).partition(": ")
             raise ConfigError(name, why or str(exc)) from None
     vals.update({f"sd_{name}": float(sd[i]) for i, name in enumerate(SD_FIELDS)})
+    vals.update(sn)
     Pv = np.array([float(vals[k]) for k in P_FIELDS])
     return RunSpec(Pv, np.ascontiguousarray(dist), sb_arr, nd, na,
-                   np.ascontiguousarray(ctrl_params, dtype=float), controller)
+                   np.ascontiguousarray(ctrl_params, dtype=float), controller,
+                   ping, pitch_add, sensors.name)

@@ -11,6 +11,7 @@ from typing import Any
 
 from bottomfollow.designer.config import Config, ConfigError, Vehicle
 from bottomfollow.designer.seabed import Seabed
+from bottomfollow.designer.sim.sensors import Sensors
 from bottomfollow.designer.sim.sixdof import SixDofParams
 
 CONTROLLERS = ("regulator", "simple", "pid")
@@ -142,6 +143,10 @@ class SimOptions:
         (or ``cfg.vehicle``), so the Monte Carlo perturbs them too.
     sixdof : SixDofParams or None
         The 6-DOF parameters beyond Table 1; ``None``: ``SixDofParams()``.
+    sensor : Sensors or str
+        The sensors the plant measures with (:mod:`.sensors`): a preset name
+        (``ideal``, the default: the vertical altitude below the vehicle, or a
+        real instrument) or a :class:`~.sensors.Sensors`.
     """
 
     t_final: float = 1000.0
@@ -159,6 +164,7 @@ class SimOptions:
     converge_tol: float | None = None
     plant: Plant | str = Plant.VERTICAL
     sixdof: SixDofParams | None = None
+    sensor: Sensors | str = "ideal"
 
 
 def default_initial_depth(seabed: Seabed, cfg: Config) -> float:

@@ -7,6 +7,7 @@
 
 #include "baselines.h"
 #include "plants.h"
+#include "sensors.h"
 #include "sim_common.h"
 #if BF_HAVE_REGULATOR
 #include "bf_controller.h"
@@ -30,6 +31,7 @@ static void acc(double *M, const double *P, double t, double e, double alt, doub
         }
         M[M_e_prev] = e;
         M[M_n_win] += 1.0;
+        M[M_sum_th2] += th * th;
         if (fabs(e) > M[M_max_e]) M[M_max_e] = fabs(e);
         if (alt < M[M_alt_min_ss]) M[M_alt_min_ss] = alt;
         if (ath > M[M_th_max_ss]) M[M_th_max_ss] = ath;
@@ -47,9 +49,12 @@ static void acc(double *M, const double *P, double t, double e, double alt, doub
 int sim_abi_version(void) { return SIM_ABI; }
 int sim_has_regulator(void) { return BF_HAVE_REGULATOR; }
 
-/* Run one simulation. Returns 0, or -1 for an unknown controller kind. */
+/* Run one simulation. Returns the log rows written, or -1 for an unknown
+   controller kind. ping: (pings, 4) random numbers of the echo sounder;
+   pitch_add: the AHRS error per control step (designer/sim/sensors.py). */
 int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
             const double *noise_depth, const double *alt_add, const double *cp,
+            const double *ping, const double *pitch_add,
             double *M, double *log, long log_rows)
 {
     plant_t pl;
@@ -58,7 +63,10 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
     long log_every = (long)P[P_log_every], k, j, n_plant = 0, row = 0;
     double dtp = P[P_dt_plant], h_d = P[P_h_d], z_abort = P[P_z_abort];
     double q_sat = P[P_q_max] * (1.0 - 1e-12);
-    double s[6], alt = NAN, u_ref = 0.0, q_ref = 0.0, zs, dlo[3], dhi[3];
+    double s[6], alt = NAN, u_ref = 0.0, q_ref = 0.0, zs, dlo[3], dhi[3], depth = NAN;
+    long n_depth = (long)P[P_n_depth], ring_due[SENS_RING], ring_head = 0, ring_n = 0;
+    double ring_val[SENS_RING];
+    int has_ahrs = P[P_sn_ahrs] != 0.0;
     double fh = 1.0 / (double)P[P_n_sub];
     int kind = (int)P[P_ctrl], diverged = 0, i;
     int plant6 = P[P_plant] != 0.0;
@@ -97,13 +105,33 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
     plant_dist_all(&pl, 0.0, dhi);
     for (k = 0; k < n_ctrl; ++k) {
         double tk = (double)(k * n_sub) * dtp;
-        double depth = s[1] + noise_depth[k];
-        int fresh = (k % n_alt) == 0, flags = 0;
+        int fresh = 0, flags = 0;
         double q_last = q_ref;
         for (i = 0; i < 3; ++i) dlo[i] = dhi[i];
         plant_dist_all(&pl, (double)((k + 1) * n_sub) * dtp, dhi);
-        if (fresh) alt = seabed_depth(&sb, s[0]) - s[1] + alt_add[k / n_alt];
-        cpid.theta = s[3];
+        if (k % n_depth == 0) depth = s[1] + noise_depth[k];
+        if (k % n_alt == 0) {  /* a ping, delivered after its latency */
+            double travel, val = sounder_measure(P, &sb, s[0], s[1], s[3],
+                                                 ping + 4 * (k / n_alt), alt_add[k / n_alt],
+                                                 &travel);
+            long slot = (ring_head + ring_n) % SENS_RING;
+            if (ring_n == SENS_RING) {  /* cannot happen (sensors.pack checks); drop oldest */
+                ring_head = (ring_head + 1) % SENS_RING;
+                --ring_n;
+                slot = (ring_head + ring_n) % SENS_RING;
+            }
+            ring_due[slot] = k + sounder_delay_steps(P, travel);
+            ring_val[slot] = val;
+            ++ring_n;
+            if (k == 0) alt = val;  /* the controller starts from the first ping, undelayed */
+        }
+        while (ring_n > 0 && ring_due[ring_head] <= k) {
+            alt = ring_val[ring_head];
+            ring_head = (ring_head + 1) % SENS_RING;
+            --ring_n;
+            fresh = 1;
+        }
+        cpid.theta = has_ahrs ? s[3] + pitch_add[k] : s[3];
         if (kind == 1) {
             if (k == 0) simple_init(&cs, cp, depth, alt);
             flags = simple_step(&cs, cp, depth, alt, fresh, &u_ref, &q_ref);
@@ -123,6 +151,10 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
         if (k > 0 && tk >= P[P_t_ss] - 1e-9) {
             M[M_sum_dq] += fabs(q_ref - q_last);
             M[M_n_dq] += 1.0;
+        }
+        if (tk >= P[P_t_ss] - 1e-9) {
+            M[M_sum_q2] += q_ref * q_ref;
+            M[M_n_q2] += 1.0;
         }
         M[M_flags_or] = (double)((long)M[M_flags_or] | (long)flags);
         if (fabs(q_ref) >= q_sat) M[M_n_qsat] += 1.0;
