@@ -36,7 +36,7 @@ no return the instrument reports its ``no_return`` value (0, its maximum range
 or NaN, :class:`NoReturn`).
 
 Side lobes over steep slopes (the PSA-916 manual warns that side lobes cause
-errors over steep slopes; /work/shared/docs/echo-sounders.md). A circular
+errors over steep slopes). A circular
 piston transducer of diameter ``D`` has its -3 dB full width at
 ``sin(beam/2) = 0.514 lambda / D`` and its first side lobe at ``sin = 1.635
 lambda / D``, 17.6 dB down (directivity ``2 J1(v) / v``, ``v = pi D sin / lambda``;
@@ -244,8 +244,8 @@ class Sensors:
 
 
 # ------------------------------------------------------------------ presets
-# Figures from /work/shared/docs/echo-sounders.md, which gives each with its source
-# (copied here). Where the reference has no figure, the value is a stated choice.
+# Each figure below names its source (the makers' documents, or the code of the named
+# project). Where the reference has no figure, the value is a stated choice.
 # Sound speed: 1500 m/s (two-way travel time 6.7 ms at 5 m, 67 ms at 50 m).
 # AHRS and depth sensor: the reference gives no figures; the presets keep them
 # ideal (true pitch, the scenario's depth noise at every control step).
