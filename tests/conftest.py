@@ -14,11 +14,14 @@ from __future__ import annotations
 
 import dataclasses
 import shutil
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bottomfollow.designer.config import Config, Exo, GainMode, default_config, load_config
 from bottomfollow.designer.design import Design, run_design
+from bottomfollow.designer.seabed import Seabed, load_csv
 
 #: A C compiler for the simulation core (it uses ``$CC``, else ``cc``, else ``gcc``).
 HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
@@ -55,3 +58,26 @@ def real_seabed_design() -> Design:
 def n2() -> Design:
     """:func:`n2_config` designed (about 15 s: mark the tests that need it ``slow``)."""
     return run_design(n2_config())
+
+
+def write_transect_csv(path: Path, x: np.ndarray, depth: np.ndarray) -> Path:
+    """A transect file ``x_m,depth_m`` (the format ``load_csv`` reads); returns ``path``."""
+    lines = ["x_m,depth_m"] + [f"{a:.6f},{b:.9f}" for a, b in zip(x, depth, strict=True)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="session")
+def flat(tmp_path_factory: pytest.TempPathFactory) -> Seabed:
+    """A flat seabed 40 m deep, 300 m long (1 m spacing)."""
+    x = np.arange(0.0, 301.0)
+    return load_csv(write_transect_csv(tmp_path_factory.mktemp("sb") / "flat.csv", x,
+                                       np.full_like(x, 40.0)))
+
+
+@pytest.fixture(scope="session")
+def ramp(tmp_path_factory: pytest.TempPathFactory) -> Seabed:
+    """``z_s = 20 + 0.1 x``: deeper ahead, the slope faces the vehicle from behind."""
+    x = np.arange(0.0, 301.0)
+    return load_csv(write_transect_csv(tmp_path_factory.mktemp("sb") / "ramp.csv", x,
+                                       20.0 + 0.1 * x))

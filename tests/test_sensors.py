@@ -10,12 +10,12 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from conftest import HAVE_CC, needs_cc, write_transect_csv
 
 from bottomfollow.designer import sim as S
 from bottomfollow.designer.cli import main
@@ -25,28 +25,7 @@ from bottomfollow.designer.sim import sensors as sns
 from bottomfollow.designer.sim.core import sounder_cast_c
 
 CFG = default_config()
-HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
-needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
 PRESETS = tuple(sns.PRESETS)
-
-
-def _csv(path: Path, x: np.ndarray, depth: np.ndarray) -> Path:
-    lines = ["x_m,depth_m"] + [f"{a:.6f},{b:.9f}" for a, b in zip(x, depth, strict=True)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
-@pytest.fixture(scope="module")
-def flat(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    x = np.arange(0.0, 301.0)
-    return load_csv(_csv(tmp_path_factory.mktemp("sb") / "flat.csv", x, np.full_like(x, 40.0)))
-
-
-@pytest.fixture(scope="module")
-def ramp(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    """``z_s = 20 + 0.1 x``: deeper ahead, the slope faces the vehicle from behind."""
-    x = np.arange(0.0, 301.0)
-    return load_csv(_csv(tmp_path_factory.mktemp("sb") / "ramp.csv", x, 20.0 + 0.1 * x))
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +33,8 @@ def steep(tmp_path_factory: pytest.TempPathFactory) -> Any:
     """A 22.8 deg slope: normal incidence for PSA-916's backward side lobe."""
     x = np.arange(0.0, 301.0)
     m = math.tan(math.radians(sns.PRESETS["psa916"].echo.sidelobe_deg))
-    return load_csv(_csv(tmp_path_factory.mktemp("sb") / "steep.csv", x, 10.0 + m * x))
+    return load_csv(write_transect_csv(tmp_path_factory.mktemp("sb") / "steep.csv", x,
+                                       10.0 + m * x))
 
 
 @pytest.fixture(scope="module")

@@ -25,30 +25,12 @@ from bottomfollow.designer.controller.baselines import (
     pid_params,
     simple_params,
 )
-from bottomfollow.designer.seabed import SeabedError, load_csv
+from bottomfollow.designer.seabed import SeabedError
 from bottomfollow.designer.sim import core, metrics, plants, runspec
 
 CFG = default_config()
 HAVE_REGULATOR = all(importlib.util.find_spec(m) is not None for m in (
     "bottomfollow.codegen.render", "bottomfollow.designer.controller.reference"))
-
-
-def _csv(path: Path, x: np.ndarray, depth: np.ndarray) -> Path:
-    lines = ["x_m,depth_m"] + [f"{a:.6f},{b:.9f}" for a, b in zip(x, depth, strict=True)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
-@pytest.fixture(scope="module")
-def flat(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    x = np.arange(0.0, 301.0)
-    return load_csv(_csv(tmp_path_factory.mktemp("sb") / "flat.csv", x, np.full_like(x, 40.0)))
-
-
-@pytest.fixture(scope="module")
-def ramp(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    x = np.arange(0.0, 301.0)
-    return load_csv(_csv(tmp_path_factory.mktemp("sb") / "ramp.csv", x, 20.0 + 0.1 * x))
 
 
 class Constant:
