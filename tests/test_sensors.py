@@ -374,3 +374,14 @@ def test_rms_metrics_by_hand() -> None:
     t = log[:, 0]
     assert m["theta_rms_deg"] == pytest.approx(
         math.degrees(math.sqrt(np.mean(th[t >= 2.0] ** 2))), rel=0.02)
+
+
+def test_baselines_get_tilt_compensation() -> None:
+    """simple and pid receive range x max(0.707, cos(pitch + mount)) from a body-fixed
+    beam with an AHRS (ArduSub's rule); the ideal altimeter and the regulator do not."""
+    from bottomfollow.designer.sim.loop import tilt_factor
+
+    assert tilt_factor(0.0) == 1.0
+    assert tilt_factor(math.radians(30.0)) == pytest.approx(math.cos(math.radians(30.0)))
+    assert tilt_factor(math.radians(60.0)) == 0.707
+    assert tilt_factor(-math.radians(80.0)) == 0.707

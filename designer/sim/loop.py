@@ -16,6 +16,13 @@ from bottomfollow.designer.sim.scenario import SimulationError
 from bottomfollow.designer.sim.sensors import delay_steps, measure
 
 
+def tilt_factor(tilt: float) -> float:
+    """Tilt compensation of a body-fixed beam's range for the baselines, as firmware does it
+    (ArduSub's rangefinder: ``range x max(0.707, cos tilt)``; tilt = AHRS pitch + mount, rad)."""
+    c = math.cos(tilt)
+    return c if c > 0.707 else 0.707
+
+
 def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
     """The loop in Python with any controller object (``init``/``step``; see module doc).
 
@@ -51,6 +58,7 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
     diverged = False
     n_depth = int(Pv[P["n_depth"]])
     has_ahrs = Pv[P["sn_ahrs"]] != 0.0
+    tilt = Pv[P["sn_vertical"]] == 0.0 and spec.controller in ("simple", "pid")
     pending: deque[tuple[int, float]] = deque()  # (delivery step, range): the ring buffer
     depth = math.nan
     for k in range(n_ctrl):
@@ -69,11 +77,15 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
         while pending and pending[0][0] <= k:
             alt = pending.popleft()[1]
             fresh = 1
+        pitch_m = s[3] + float(spec.pitch_add[k]) if has_ahrs else s[3]  # the AHRS's pitch
         if uses_pitch:
-            controller.set_pitch(s[3] + float(spec.pitch_add[k]) if has_ahrs else s[3])
+            controller.set_pitch(pitch_m)
+        alt_in = alt
+        if tilt:  # the baselines' tilt compensation (as tilt_factor in sim_core.c)
+            alt_in = alt * tilt_factor(pitch_m + float(Pv[P["sn_mount"]]))
         if k == 0:
-            controller.init(depth, alt)
-        out = controller.step(depth, alt, fresh)
+            controller.init(depth, alt_in)
+        out = controller.step(depth, alt_in, fresh)
         q_last = q_ref
         u_ref, q_ref = float(out[0]), float(out[1])
         flags = int(out[2]) if len(out) > 2 else 0

@@ -15,6 +15,14 @@
 
 #include "sim_layout.h"
 
+/* Tilt compensation of a range along a body-fixed beam (ArduSub's rangefinder:
+   range x max(0.707, cos tilt)); tilt = AHRS pitch + mount angle (rad). */
+static double tilt_factor(double tilt)
+{
+    double c = cos(tilt);
+    return c > 0.707 ? c : 0.707;
+}
+
 /* ----------------------------------------------------------- metrics */
 static void acc(double *M, const double *P, double t, double e, double alt, double th,
                 double z)
@@ -67,6 +75,7 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
     long n_depth = (long)P[P_n_depth], ring_due[SENS_RING], ring_head = 0, ring_n = 0;
     double ring_val[SENS_RING];
     int has_ahrs = P[P_sn_ahrs] != 0.0;
+    int tilt = P[P_sn_vertical] == 0.0;  /* a body-fixed beam */
     double fh = 1.0 / (double)P[P_n_sub];
     int kind = (int)P[P_ctrl], diverged = 0, i;
     int plant6 = P[P_plant] != 0.0;
@@ -132,12 +141,18 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
             fresh = 1;
         }
         cpid.theta = has_ahrs ? s[3] + pitch_add[k] : s[3];
-        if (kind == 1) {
-            if (k == 0) simple_init(&cs, cp, depth, alt);
-            flags = simple_step(&cs, cp, depth, alt, fresh, &u_ref, &q_ref);
-        } else if (kind == 2) {
-            if (k == 0) pid_init(&cpid, cp, depth, alt);
-            flags = pid_step(&cpid, cp, depth, alt, fresh, &u_ref, &q_ref);
+        if (kind == 1 || kind == 2) {
+            /* the baselines get the tilt compensation firmware gives them (ArduSub):
+               range x max(0.707, cos(AHRS pitch + mount)) for a body-fixed beam */
+            double alt_b = alt;
+            if (tilt) alt_b = alt * tilt_factor(cpid.theta + P[P_sn_mount]);
+            if (kind == 1) {
+                if (k == 0) simple_init(&cs, cp, depth, alt_b);
+                flags = simple_step(&cs, cp, depth, alt_b, fresh, &u_ref, &q_ref);
+            } else {
+                if (k == 0) pid_init(&cpid, cp, depth, alt_b);
+                flags = pid_step(&cpid, cp, depth, alt_b, fresh, &u_ref, &q_ref);
+            }
         }
 #if BF_HAVE_REGULATOR
         else {
