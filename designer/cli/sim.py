@@ -14,6 +14,7 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable
 from typing import Any
 
 from bottomfollow.designer.config import Config, ConfigError, load_config
@@ -147,6 +148,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     design = _design_if_needed(cfg, controller)
     res = simulate(cfg, seabed, controller, opts, design=design,
                    backend=getattr(args, "backend", "auto"))
+    _emit(args, res, lambda: _summary(cfg, res))
+    return 0
+
+
+def _emit(args: argparse.Namespace, res: SimResult | MonteCarloResult,
+          summary: Callable[[], str]) -> None:
+    """The run's warnings on stderr, then its JSON (``--json``) or its summary on stdout."""
     for w in res.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if getattr(args, "json", False):
@@ -154,8 +162,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         out["plant"] = _plant_name(args)
         print(json.dumps(out, allow_nan=False))
     else:
-        print(_summary(cfg, res))
-    return 0
+        print(summary())
 
 
 def _fmt(v: Any, spec: str = ".4g") -> str:
@@ -204,14 +211,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         raise ConfigError("--spread", f"must be in [0, 1), got {spread!r}")
     res = monte_carlo(cfg, seabed, runs, seed, controller, opts, design=design,
                       workers=workers, spread=spread, dask=dask)
-    for w in res.warnings:
-        print(f"warning: {w}", file=sys.stderr)
-    if getattr(args, "json", False):
-        out = res.to_json()
-        out["plant"] = _plant_name(args)
-        print(json.dumps(out, allow_nan=False))
-    else:
-        print(_mc_summary(cfg, res) + f"\n  plant: {_plant_name(args)}")
+    _emit(args, res, lambda: _mc_summary(cfg, res) + f"\n  plant: {_plant_name(args)}")
     return 0
 
 

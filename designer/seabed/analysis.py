@@ -29,7 +29,7 @@ from scipy.signal import welch
 
 from bottomfollow.designer.config import Collocation, Mission
 from bottomfollow.designer.seabed.grid import Grid, random_transects
-from bottomfollow.designer.seabed.profile import FloatArray, Seabed, SeabedError
+from bottomfollow.designer.seabed.profile import FloatArray, Seabed, SeabedError, _readonly
 
 #: Fraction of the slope variance below the vehicle cutoff that the followable band keeps.
 FOLLOW_FRACTION = 0.90
@@ -254,6 +254,11 @@ class Spectrum:
         return float(self.k[i])
 
 
+def _ro(a: np.ndarray) -> FloatArray:
+    """A read-only float64 copy (:func:`..profile._readonly` on a copy)."""
+    return _readonly(np.array(a, dtype=np.float64))
+
+
 def along_track_spectrum(
     cuts: Sequence[Seabed],
     *,
@@ -322,12 +327,6 @@ def along_track_spectrum(
         depth_variance=float(np.sum(psd) * dk), slope_variance=float(np.sum(psd_slope) * dk),
         V_d=speed, spacing_m=h, segment_m=nseg * h, n_cuts=len(cuts), detrend=detrend,
     )
-
-
-def _ro(a: np.ndarray) -> FloatArray:
-    out = np.array(a, dtype=np.float64)
-    out.setflags(write=False)
-    return out
 
 
 # ---------------------------------------------------------------------------
