@@ -306,6 +306,11 @@ SENSOR_PRESETS = ("ideal", "imagenex852", "ping2", "psa916")
 #: Values ``no_return`` takes: what the echo sounder reports without an echo.
 SENSOR_NO_RETURN = ("zero", "max_range", "nan")
 
+#: The default ``[sensor]`` preset, of ``design``, ``simulate`` and ``montecarlo``
+#: (README, Sensors): the Imagenex 852, the single-beam altimeter of the small AUVs
+#: whose open-source autopilot supports one (LSTS DUNE's driver); 10 deg at 675 kHz.
+DEFAULT_SENSOR = "imagenex852"
+
 
 @dataclass(frozen=True)
 class Sensor:
@@ -316,10 +321,13 @@ class Sensor:
     one of :data:`SENSOR_PRESETS`; every other key, when given, replaces the
     preset's value (units and meaning: :class:`designer.sim.sensors.EchoSounder`,
     ``Ahrs`` and ``DepthSensor``; ``pitch_*`` are the AHRS's, ``depth_*`` the
-    depth sensor's). ``None``: the preset's value.
+    depth sensor's; ``ahrs = false``: the vehicle has no attitude sensor, the
+    controller gets no pitch). ``None``: the preset's value. The default preset
+    is :data:`DEFAULT_SENSOR` (a real instrument: the design is judged with the
+    sensor it flies with); the paper's figures use ``ideal``.
     """
 
-    preset: str = "ideal"
+    preset: str = DEFAULT_SENSOR
     mount_deg: float | None = None
     beam_deg: float | None = None
     n_rays: int | None = None
@@ -340,6 +348,7 @@ class Sensor:
     pitch_bias_deg: float | None = None
     depth_noise_m: float | None = None
     depth_rate_hz: float | None = None
+    ahrs: bool | None = None
 
     def overrides(self) -> dict[str, Any]:
         """The keys given (not ``None``), without ``preset``."""
@@ -354,9 +363,9 @@ def check_sensor_value(name: str, key: str, value: Any) -> None:
     Raises
     ------
     ConfigError
-        Naming ``name``: beam width outside ``[0, 90)`` deg (0 = pencil beam),
-        mount angle beyond +/-45 deg, fewer than 3 rays, a negative range, rate,
-        latency, noise or probability, a probability above 1, a non-positive
+        Naming ``name``: beam width outside ``(0, 90)`` deg, mount angle beyond
+        +/-45 deg, ``n_rays`` outside ``[1, 101]``, an ``ahrs`` that is not a bool,
+        a negative range, rate, latency, noise or probability, a probability above 1, a non-positive
         sound speed or rate, an unknown ``no_return``.
     """
     if key == "no_return":
@@ -367,14 +376,20 @@ def check_sensor_value(name: str, key: str, value: Any) -> None:
     if key in ("rate_hz", "depth_rate_hz") and value is None:
         return  # the configuration's sampling period
     if key == "n_rays":
-        if isinstance(value, bool) or not isinstance(value, int) or not 3 <= value <= 101:
-            raise ConfigError(name, f"must be an integer in [3, 101], got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 101:
+            raise ConfigError(name, f"must be an integer in [1, 101] (1 = the axis ray only, "
+                              f"a pencil beam), got {value!r}")
+        return
+    if key == "ahrs":
+        if not isinstance(value, bool):
+            raise ConfigError(name, f"expected true or false, got {value!r}")
         return
     if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
         raise ConfigError(name, f"expected a number, got {value!r}")
     v = float(value)
-    if key == "beam_deg" and not 0.0 <= v < 90.0:
-        raise ConfigError(name, f"full beam width must be in [0, 90) deg (0 = pencil), got {v:g}")
+    if key == "beam_deg" and not 0.0 < v < 90.0:
+        raise ConfigError(name, f"full beam width must be in (0, 90) deg, got {v:g} (a pencil "
+                          "beam is n_rays = 1)")
     if key == "mount_deg" and not abs(v) <= 45.0:
         raise ConfigError(name, f"mount angle must be within +/-45 deg, got {v:g}")
     if key == "sidelobe_deg" and not 0.0 <= v < 90.0:
@@ -393,6 +408,45 @@ def check_sensor_value(name: str, key: str, value: Any) -> None:
 
 
 @dataclass(frozen=True)
+class RangeObserver:
+    """The seabed observer of the echo-sounder path (``bf_step_range``; design notes,
+    item 15): a discrete Kalman filter of the exo-system (6) with the measurement
+    model of the body-mounted beam.
+
+    Attributes
+    ----------
+    process_gain : float
+        Scale of the process noise: harmonic ``i`` gets the intensity
+        ``process_gain hw_i^2 V_d / T_x`` (m^2/s) on each of its two states, with
+        ``hw_i`` the box half-width of that harmonic, and ``xi_0`` the same with
+        ``hw``: each amplitude may wander by its box over one horizon ``T_x``.
+    sigma_min_m : float
+        Range noise (m, std) assumed on top of the sensor's figures (seabed texture
+        and the model's unmodelled wavelengths).
+    floor_sigmas : float
+        The altitude floor acts on the seabed below the vehicle this many standard
+        deviations shallower than its estimate (safety while the filter converges).
+    gate_sigmas : float
+        A sample whose innovation exceeds ``max(safety.gate_m, gate_sigmas sqrt(S))``
+        is an outlier (``S``: the innovation variance).
+    pitch_sigma_deg : float
+        Standard deviation (deg) of the direction the echo is placed with when the
+        vehicle has no AHRS (the observer's own pitch estimate). The range noise the
+        filter assumes grows by ``r (|sin phi| + |s| cos phi) sigma_theta``.
+    direction_sigma_deg : float
+        The same with an AHRS (at least the AHRS's noise and bias): the error of the
+        answering-direction model itself.
+    """
+
+    process_gain: float = 1.0e-4
+    sigma_min_m: float = 0.05
+    floor_sigmas: float = 3.0
+    gate_sigmas: float = 5.0
+    pitch_sigma_deg: float = 3.0
+    direction_sigma_deg: float = 2.0
+
+
+@dataclass(frozen=True)
 class Config:
     """A complete design configuration."""
 
@@ -408,6 +462,7 @@ class Config:
     disturbance: Disturbance = field(default_factory=Disturbance)
     safety: Safety = field(default_factory=Safety)
     sensor: Sensor = field(default_factory=Sensor)
+    range_observer: RangeObserver = field(default_factory=RangeObserver)
 
     @property
     def method(self) -> CollocationMethod:
@@ -470,6 +525,7 @@ _SECTIONS: dict[str, type] = {
     "disturbance": Disturbance,
     "safety": Safety,
     "sensor": Sensor,
+    "range_observer": RangeObserver,
 }
 
 
@@ -588,6 +644,7 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
         disturbance=Disturbance(**sections.get("disturbance", {})),
         safety=Safety(**sections.get("safety", {})),
         sensor=Sensor(**sections.get("sensor", {})),
+        range_observer=RangeObserver(**sections.get("range_observer", {})),
     )
     validate(cfg)
     return cfg
@@ -605,7 +662,7 @@ def _sensor_section(value: dict[str, Any]) -> dict[str, Any]:
             if v not in SENSOR_PRESETS:
                 raise ConfigError(name, f"unknown preset {v!r}; choose one of "
                                   + ", ".join(SENSOR_PRESETS))
-        elif key in ("no_return", "n_rays"):
+        elif key in ("no_return", "n_rays", "ahrs"):
             check_sensor_value(name, key, v)
         else:
             v = _number(name, v)
@@ -739,6 +796,10 @@ def validate(cfg: Config) -> None:
         raise ConfigError("safety.outage_s", "must be >= sampling.dt_altimeter")
     if not 0 <= sf.gate_max_reject <= 1000:
         raise ConfigError("safety.gate_max_reject", "must be in [0, 1000]")
+    ro = cfg.range_observer
+    for name in ("process_gain", "sigma_min_m", "floor_sigmas", "gate_sigmas",
+                 "pitch_sigma_deg", "direction_sigma_deg"):
+        _positive(f"range_observer.{name}", getattr(ro, name))
 
 
 def default_config() -> Config:

@@ -29,7 +29,7 @@ STRICT_FLAGS = [
 #: gcc fuses sin+cos into).
 LIBM = {
     f + s
-    for f in ("sqrt", "fabs", "sin", "cos", "tan", "atan2", "fmod", "sincos")
+    for f in ("sqrt", "fabs", "sin", "cos", "tan", "atan", "atan2", "fmod", "sincos")
     for s in ("", "f")
 }
 
@@ -106,11 +106,11 @@ class CController:
         Shared library from :func:`build_shared`.
     real : {"double", "float"}
         The ``bf_real`` of the build.
-    n_state : int
-        ``BF_N_STATE`` (3 + 2N + 1).
+    params : dict
+        The design's :func:`controller_params` (the struct's members and lengths).
     """
 
-    def __init__(self, lib_path: Path, real: str, n_state: int) -> None:
+    def __init__(self, lib_path: Path, real: str, params: dict[str, Any]) -> None:
         self.lib = ctypes.CDLL(str(lib_path))
         self.real = real
         self.ctype = ctypes.c_float if real == "float" else ctypes.c_double
@@ -123,6 +123,11 @@ class CController:
         lib.bf_init.argtypes = [ctypes.c_void_p, self.ctype, self.ctype]
         lib.bf_step.restype = ctypes.c_int
         lib.bf_step.argtypes = [ctypes.c_void_p, self.ctype, self.ctype, ctypes.c_int, rp, rp]
+        lib.bf_init_range.restype = None
+        lib.bf_init_range.argtypes = [ctypes.c_void_p, self.ctype, self.ctype, self.ctype]
+        lib.bf_step_range.restype = ctypes.c_int
+        lib.bf_step_range.argtypes = [ctypes.c_void_p, self.ctype, self.ctype, ctypes.c_int,
+                                      self.ctype, rp, rp]
         lib.bf_get_state.restype = None
         lib.bf_get_state.argtypes = [ctypes.c_void_p, rp, ctypes.c_size_t]
         lib.bf_version.restype = ctypes.c_char_p
@@ -131,15 +136,18 @@ class CController:
         self.buf = ctypes.create_string_buffer(self.size + 64)
         addr = ctypes.addressof(self.buf)
         self.ptr = ctypes.c_void_p(addr + (-addr) % 16)  # 16-byte aligned
+        n_state = 3 + int(params["n_xi"])
         self.n_state = n_state
-        n_xi = n_state - 3
+        self.members = [(m["name"], m["ctype"], m["dim"], int(m["length"]))
+                        for m in params["state"]]
+        if [m[0] for m in self.members] != [m[0] for m in STATE_MEMBERS]:
+            raise RuntimeError("params['state'] does not list STATE_MEMBERS")
 
         types = {"bf_real": self.ctype, "uint32_t": ctypes.c_uint32}
         fields: list[tuple[str, Any]] = []
-        for name, ctype, n, _ in STATE_MEMBERS:  # the list the template declares
+        for name, ctype, dim, length in self.members:  # the list the template declares
             base = types[ctype]
-            length = None if n is None else (n_xi if n == "n_xi" else int(n))
-            fields.append((name, base if length is None else base * length))
+            fields.append((name, base if not dim else base * length))
 
         class _Struct(ctypes.Structure):
             _fields_ = fields
@@ -161,6 +169,17 @@ class CController:
                                  ctypes.byref(self._u), ctypes.byref(self._q))
         return float(self._u.value), float(self._q.value), int(flags)
 
+    def init_range(self, depth: float, rng: float, pitch: float) -> None:
+        """``bf_init_range``."""
+        self.lib.bf_init_range(self.ptr, depth, rng, pitch)
+
+    def step_range(self, depth: float, rng: float, fresh: int | bool, pitch: float
+                   ) -> tuple[float, float, int]:
+        """``bf_step_range`` -> ``(u_ref, q_ref, flags)``."""
+        flags = self.lib.bf_step_range(self.ptr, depth, rng, int(bool(fresh)), pitch,
+                                       ctypes.byref(self._u), ctypes.byref(self._q))
+        return float(self._u.value), float(self._q.value), int(flags)
+
     def state(self) -> np.ndarray:
         """``bf_get_state``: ``[eta1, eta2]``."""
         self.lib.bf_get_state(self.ptr, self._eta, self.n_state)
@@ -176,9 +195,9 @@ class CController:
     def snapshot(self) -> dict[str, object]:
         """The whole struct, keyed like ``ReferenceController.snapshot``."""
         out: dict[str, object] = {}
-        for name, ctype, n, _ in STATE_MEMBERS:
+        for name, ctype, dim, _ in self.members:
             v = getattr(self.struct, name)
-            out[name] = list(v) if n is not None else (int(v) if ctype == "uint32_t" else v)
+            out[name] = list(v) if dim else (int(v) if ctype == "uint32_t" else v)
         return out
 
     def version(self) -> str:

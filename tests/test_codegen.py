@@ -124,7 +124,7 @@ class Builds:
             if path is None:
                 pytest.skip(f"{cc} not installed (CI installs it: apt-get install -y {cc})")
             self.libs[key] = ch.build_shared(src, path, self.root / design.cfg.name / "lib", real)
-        return ch.CController(self.libs[key], real, 3 + int(design.cfg.exo.N) * 2 + 1)
+        return ch.CController(self.libs[key], real, self.params[design.cfg.name])
 
 
 @pytest.fixture(scope="module")
@@ -262,7 +262,7 @@ def test_compiles_warning_free_and_links_only_libm(cc: str, which: str, tmp_path
     path = ch.compiler(cc)
     if path is None:
         pytest.skip(f"{cc} not installed (CI installs it: apt-get install -y {cc})")
-    api = {"bf_init", "bf_step", "bf_get_state", "bf_seabed_estimate", "bf_version"}
+    api = {"bf_init", "bf_step", "bf_init_range", "bf_step_range", "bf_get_state", "bf_seabed_estimate", "bf_version"}
     design: Design = request.getfixturevalue(which)
     src = ch.write_sources(render_controller(design), tmp_path / design.cfg.name)
     for real in REALS:

@@ -11,13 +11,14 @@ one-line message); a run that cannot be done raises
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
 from collections.abc import Callable
 from typing import Any
 
-from bottomfollow.designer.config import Config, ConfigError, load_config
+from bottomfollow.designer.config import DEFAULT_SENSOR, Config, ConfigError, load_config
 from bottomfollow.designer.seabed import Seabed, resolve_seabed
 from bottomfollow.designer.sim import (
     BACKENDS,
@@ -66,12 +67,17 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    "with its surge, pitch-rate and heading inner loops, REMUS 100 numbers; C "
                    "back end) or 6dof-paper (the same with the paper's autopilot assumptions: "
                    "fin authority, pure pitch moment, fast thrust; see README)")
-    p.add_argument("--sensor", default="ideal", metavar="NAME",
-                   help="echo-sounder model the plant measures with: ideal (default: the "
-                   "vertical distance below the vehicle, the paper's assumption) or a real "
-                   "instrument: " + ", ".join(n for n in sensors.PRESETS if n != "ideal")
-                   + " (body-mounted beam, cone, rate, latency, noise, no-return value; "
-                   "the controller receives the raw range along the beam)")
+    p.add_argument("--sensor", default=None, metavar="NAME",
+                   help="echo sounder the vehicle flies with, and the design assumes: a real "
+                   "instrument, " + ", ".join(n for n in sensors.PRESETS if n != "ideal")
+                   + " (body-mounted beam, cone, rate, latency, noise, no-return value; the "
+                   "regulator gets the raw range through bf_step_range), or ideal (the "
+                   "vertical distance below the vehicle, the paper's assumption). Default: the "
+                   f"config's [sensor] preset ({DEFAULT_SENSOR} if it has none); replaces the "
+                   "preset and keeps the section's overrides")
+    p.add_argument("--no-ahrs", action="store_true",
+                   help="the vehicle has no attitude sensor: the regulator uses its own pitch "
+                   "estimate, the baselines get no tilt compensation")
 
 
 def register(subparsers: Any) -> None:
@@ -104,6 +110,23 @@ def register(subparsers: Any) -> None:
     m.set_defaults(func=cmd_montecarlo)
 
 
+def with_sensor(cfg: Config, name: str | None, no_ahrs: bool = False) -> Config:
+    """``cfg`` with its ``[sensor]`` preset replaced by ``name`` (``None``: kept) and,
+    with ``no_ahrs``, no attitude sensor; validated (:class:`ConfigError` naming
+    ``--sensor``)."""
+    sec = cfg.sensor
+    if name is not None:
+        if name not in sensors.PRESETS:
+            raise ConfigError("--sensor", f"unknown sensor preset {name!r}; choose one of "
+                              + ", ".join(sensors.PRESETS))
+        sec = dataclasses.replace(sec, preset=name)
+    if no_ahrs:
+        sec = dataclasses.replace(sec, ahrs=False)
+    out = dataclasses.replace(cfg, sensor=sec)
+    sensors.from_config(out)
+    return out
+
+
 def _inputs(args: argparse.Namespace) -> tuple[Config, Seabed, SimOptions]:
     cfg = load_config(getattr(args, "config", None))
     controller = getattr(args, "controller", "regulator")
@@ -115,8 +138,8 @@ def _inputs(args: argparse.Namespace) -> tuple[Config, Seabed, SimOptions]:
     if not (math.isfinite(t_final) and t_final > 0):
         raise ConfigError("--t-final", f"must be a positive number of seconds, got {t_final!r}")
     scenario = Scenario.from_config(cfg) if getattr(args, "disturbances", False) else Scenario()
-    sensors.from_config(cfg)  # validate [sensor] (the design's instrument; not used yet)
-    sensor = sensors.resolve(str(getattr(args, "sensor", "ideal") or "ideal"))
+    cfg = with_sensor(cfg, getattr(args, "sensor", None), bool(getattr(args, "no_ahrs", False)))
+    sensor = sensors.from_config(cfg)  # the plant's instrument is the design's
     opts = SimOptions(t_final=t_final, t_ss=getattr(args, "t_ss", None),
                       z0=getattr(args, "z0", None), scenario=scenario, sensor=sensor,
                       seed=int(getattr(args, "seed", 0) or 0),

@@ -13,10 +13,12 @@ from bottomfollow.codegen.render import canonical_json, params_digest
 from bottomfollow.designer.config import CollocationMethod
 from bottomfollow.designer.controller.flags import FLAG_DOCS, FLAGS
 from bottomfollow.designer.controller.observer import fp_jac_source
+from bottomfollow.designer.controller.range import range_params
 from bottomfollow.designer.model import fp_parameters
 
 #: Members of ``struct bf_controller`` in order: name, C type, length (``None``: a
-#: scalar; ``"n_xi"``: 2N + 1) and meaning with units. The template declares the
+#: scalar; ``"n_xi"``: 2N + 1; ``"n_xi2"``: (2N + 1)^2; ``"hist"``: ``BF_HIST``) and
+#: meaning with units. The template declares the
 #: struct from this list, :class:`..reference.ReferenceController` snapshots the same
 #: names, and the tests' ctypes mirror of the struct is built from it.
 STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
@@ -33,10 +35,26 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
     ("reject_count", "uint32_t", None, "altimeter samples rejected in a row by the gate"),
     ("outage_active", "uint32_t", None,
      "1 while the outage behaviour (climb, hold depth) is on"),
+    ("P", "bf_real", "n_xi2",
+     "bf_step_range: covariance of the exo-state estimate, row-major (m^2)"),
+    ("hist_depth", "bf_real", "hist",
+     "bf_step_range: depth - z_ref of the last BF_HIST periods (m), newest at hist_head"),
+    ("hist_pitch", "bf_real", "hist", "bf_step_range: the pitch used in those periods (rad)"),
+    ("hist_head", "uint32_t", None, "bf_step_range: index of the newest history entry"),
 )
 
+#: C dimension of each symbolic length of :data:`STATE_MEMBERS`.
+_DIM_MACRO = {"n_xi": "BF_N_XI", "n_xi2": "BF_N_XI * BF_N_XI", "hist": "BF_HIST"}
+
+
+def member_length(n: int | str | None, n_xi: int, hist: int) -> int:
+    """Number of elements of a :data:`STATE_MEMBERS` entry of length ``n`` (1 for a scalar)."""
+    if n is None:
+        return 1
+    return {"n_xi": n_xi, "n_xi2": n_xi * n_xi, "hist": hist}.get(str(n), None) or int(n)
+
 #: Schema version of :func:`controller_params`.
-PARAMS_SCHEMA = 1
+PARAMS_SCHEMA = 2
 #: Bound (deg) of the pitch estimate (at least ``limits.theta_max_deg``).
 THETA_EST_MAX_DEG = 80.0
 #: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.
@@ -123,8 +141,9 @@ def controller_params(design: Any) -> dict[str, Any]:
         :data:`bottomfollow.designer.model.FP_PARAMETERS`) and ``fp_jac_c`` (f_p and
         its Jacobian printed as C from the CasADi model), the gains ``K``,
         ``l1 = L1[:, 0]``, ``l2 = L2[:, 1]``, the seabed-observer matrices
-        ``M2``, ``m2``, ``dtM2S = dt M2 S``, the limits, the flag bits and
-        ``table`` (the regulator lookup table).
+        ``M2``, ``m2``, ``dtM2S = dt M2 S``, the limits, the flag bits,
+        ``table`` (the regulator lookup table) and ``range`` (the echo-sounder
+        path, :func:`.range.range_params`).
 
     Raises
     ------
@@ -167,6 +186,7 @@ def controller_params(design: Any) -> dict[str, Any]:
     outage_ratio = float(sf.outage_s) / dt
     outage_steps = int(round(outage_ratio)) if abs(outage_ratio - round(outage_ratio)) < 1e-9 \
         else int(math.floor(outage_ratio))
+    rng = range_params(cfg, S, dt)
     try:
         version = importlib.metadata.version("bottomfollow")
     except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
@@ -211,9 +231,10 @@ def controller_params(design: Any) -> dict[str, Any]:
         "alt_outage_steps": outage_steps,
         "alt_age_cap": ALT_AGE_CAP,
         "state": [{"name": name, "ctype": ctype,
-                   "dim": "" if n is None else ("BF_N_XI" if n == "n_xi" else str(n)),
-                   "length": 1 if n is None else (n_xi if n == "n_xi" else int(n)), "doc": doc}
+                   "dim": "" if n is None else _DIM_MACRO.get(str(n), str(n)),
+                   "length": member_length(n, n_xi, int(rng["hist"])), "doc": doc}
                   for name, ctype, n, doc in STATE_MEMBERS],
+        "range": rng,
         "flags": dict(FLAGS),
         "flag_docs": dict(FLAG_DOCS),
         "table": _table_params(design.table),

@@ -296,6 +296,29 @@ class ReferenceController:
         self.age_cap = int(p["alt_age_cap"])
         self.flags = dict(p["flags"])
         self.table = ReferenceTable(p["table"])
+        r = p["range"]
+        self.r_vertical = bool(r["vertical"])
+        self.r_mount = float(r["mount"])
+        self.r_half = float(r["half_beam"])
+        self.r_max = float(r["range_max"])
+        self.r_two_over_c = float(r["two_over_c"])
+        self.r_delay = float(r["delay"])
+        self.hist = int(r["hist"])
+        self.Phi = [[float(v) for v in row] for row in r["Phi"]]
+        self.q_dt = [float(v) for v in r["q_dt"]]
+        self.p0 = [float(v) for v in r["p0"]]
+        self.Omega = [float(v) for v in r["Omega"]]
+        self.sigma0 = float(r["sigma0"])
+        self.sigma_rel = float(r["sigma_rel"])
+        self.floor_sigmas = float(r["floor_sigmas"])
+        self.gate_sigmas = float(r["gate_sigmas"])
+        self.p_min = float(r["p_min"])
+        self.sigma_pitch = float(r["sigma_pitch"])
+
+        self.P = [0.0] * (self.n_xi * self.n_xi)
+        self.hist_depth = [0.0] * self.hist
+        self.hist_pitch = [0.0] * self.hist
+        self.hist_head = 0
         self.eta1 = [0.0, 0.0, 0.0]
         self.eta2 = [0.0] * self.n_xi
         self.z_ref = 0.0
@@ -354,6 +377,10 @@ class ReferenceController:
             "alt_age_steps": self.alt_age_steps,
             "reject_count": self.reject_count,
             "outage_active": self.outage_active,
+            "P": list(self.P),
+            "hist_depth": list(self.hist_depth),
+            "hist_pitch": list(self.hist_pitch),
+            "hist_head": self.hist_head,
         }
 
     def restore(self, snap: dict[str, Any]) -> None:
@@ -372,6 +399,12 @@ class ReferenceController:
         self.z_hold = float(snap["z_hold"])
         self.reject_count = int(snap["reject_count"])
         self.outage_active = int(snap["outage_active"])
+        self.P = [float(v) for v in snap["P"]]
+        self.hist_depth = [float(v) for v in snap["hist_depth"]]
+        self.hist_pitch = [float(v) for v in snap["hist_pitch"]]
+        self.hist_head = int(snap["hist_head"])
+        if len(self.P) != self.n_xi * self.n_xi or len(self.hist_depth) != self.hist:
+            raise ValueError("snapshot has the wrong covariance or history dimensions")
 
     def _depth_ok(self, depth: float) -> bool:
         return math.isfinite(depth) and abs(depth) <= self.depth_max
@@ -387,6 +420,13 @@ class ReferenceController:
         self.reject_count = 0
         self.outage_active = 0
         self.z_hold = self.eta1[0]
+        n = self.n_xi
+        self.P = [0.0] * (n * n)
+        for i in range(n):
+            self.P[i * n + i] = self.p0[i]
+        self.hist_depth = [self.eta1[0] - self.h_d] * self.hist
+        self.hist_pitch = [0.0] * self.hist
+        self.hist_head = 0
 
     def init(self, depth: float, altitude: float) -> None:
         """Start the observers from the first measurements (``bf_init``).
@@ -427,6 +467,39 @@ class ReferenceController:
         if self.alt_age_steps < self.age_cap:
             self.alt_age_steps += 1
 
+    def _front(self, depth: float) -> tuple[int, bool, float]:
+        """Steps 1 and 2 (``bf_front``): depth and the vehicle observer; returns the
+        flags, whether to re-initialise, and the depth (relative to ``z_ref``) used."""
+        fl = self.flags
+        flags = 0
+        depth_ok = self._depth_ok(depth)
+        if depth_ok:
+            self.depth_last = depth
+            dz = depth - self.z_ref
+            zc = dz + self.h_d
+            gate = 1.0
+        else:
+            flags |= fl["DEPTH_INVALID"]
+            dz = 0.0
+            zc = 0.0
+            gate = 0.0
+        e = self._observer1(zc, gate)
+        reinit = False
+        if self._bounded(e):
+            self.eta1 = e
+        else:
+            reinit = True
+        return flags, reinit, (dz if depth_ok else self.eta1[0] - self.h_d)
+
+    def _outage(self) -> int:
+        """The outage behaviour once the altitude is too old (``bf_outage``)."""
+        if self.alt_age_steps > self.outage_steps:
+            if not self.outage_active:
+                self.outage_active = 1
+                self.z_hold = self.eta1[0] - self.outage_climb_m
+            return int(self.flags["ALT_OUTAGE"])
+        return 0
+
     def step(self, depth: float, altitude: float, fresh: int | bool) -> tuple[float, float, int]:
         """One control period (``bf_step``).
 
@@ -451,28 +524,8 @@ class ReferenceController:
         depth = float(depth)
         altitude = float(altitude)
         fl = self.flags
-        flags = 0
-        h_d = self.h_d
-        # 1. depth, relative to z_ref
-        depth_ok = self._depth_ok(depth)
-        if depth_ok:
-            self.depth_last = depth
-            dz = depth - self.z_ref
-            zc = dz + h_d
-            gate = 1.0
-        else:
-            flags |= fl["DEPTH_INVALID"]
-            dz = 0.0
-            zc = 0.0
-            gate = 0.0
-        # 2. vehicle observer
-        e = self._observer1(zc, gate)
-        reinit = False
-        if self._bounded(e):
-            self.eta1 = e
-        else:
-            reinit = True
-        depth_used = dz if depth_ok else self.eta1[0] - h_d
+        # 1., 2. depth and the vehicle observer
+        flags, reinit, depth_used = self._front(depth)
         # 3. altitude: validity, innovation gate, outage
         if fresh:
             if self._alt_ok(altitude):
@@ -497,12 +550,7 @@ class ReferenceController:
         else:
             flags |= fl["ALT_STALE"]
             self._age()
-        if self.alt_age_steps > self.outage_steps:
-            flags |= fl["ALT_OUTAGE"]
-            if not self.outage_active:
-                self.outage_active = 1
-                self.z_hold = self.eta1[0] - self.outage_climb_m
-        z_s = self.z_s_hold
+        flags |= self._outage()
         # 4. seabed observer (innovation form of eta2+ = M2 eta2 + m2 z_s)
         if not reinit:
             eta2 = self.eta2
@@ -510,7 +558,7 @@ class ReferenceController:
             fe = 0.0
             for i in range(n):
                 fe = fe + self.F[i] * eta2[i]
-            innov = z_s - fe
+            innov = self.z_s_hold - fe
             new = [0.0] * n
             for i in range(n):
                 acc = 0.0
@@ -523,12 +571,213 @@ class ReferenceController:
                 self.eta2 = new
             else:
                 reinit = True
-        # 5. re-initialisation
+        return self._back(flags, reinit, False)
+
+    # ------------------------------------------------------ echo-sounder path
+
+    def _range_ok(self, r: float) -> bool:
+        return math.isfinite(r) and 0.0 < r < self.r_max and r <= self.altitude_max
+
+    def _pitch_ok(self, pitch: float) -> bool:
+        return math.isfinite(pitch) and abs(pitch) <= self.theta_est_max
+
+    def _answer(self, a: float, slope: float) -> float:
+        """Direction of the first echo for the axis at ``a`` (``bf_answer``)."""
+        phi = a
+        if self.r_half > 0.0:
+            phi = -math.atan(slope)
+            if phi < a - self.r_half:
+                phi = a - self.r_half
+            if phi > a + self.r_half:
+                phi = a + self.r_half
+        return phi
+
+    def _row(self, d: float) -> list[float]:
+        """``H(d) = F exp(S d / V_d)`` (``bf_row``)."""
+        h = [1.0] + [0.0] * (self.n_xi - 1)
+        for i, om in enumerate(self.Omega):
+            ang = om * d
+            h[1 + 2 * i] = math.cos(ang)
+            h[2 + 2 * i] = math.sin(ang)
+        return h
+
+    def _slope(self, xi: list[float], d: float) -> float:
+        """Seabed slope ``d`` ahead (``bf_slope``)."""
+        sl = 0.0
+        for i, om in enumerate(self.Omega):
+            ang = om * d
+            sl = sl + om * (math.cos(ang) * xi[2 + 2 * i] - math.sin(ang) * xi[1 + 2 * i])
+        return sl
+
+    def _kf_predict(self) -> None:
+        """``xi <- Phi xi``, ``P <- Phi P Phi^T + Q dt`` (``bf_kf_predict``)."""
+        n = self.n_xi
+        Phi, P = self.Phi, self.P
+        x = [0.0] * n
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc = acc + Phi[i][j] * self.eta2[j]
+            x[i] = acc
+        t = [[0.0] * n for _ in range(n)]
+        for i in range(n):
+            self.eta2[i] = x[i]
+            for j in range(n):
+                acc = 0.0
+                for k in range(n):
+                    acc = acc + Phi[i][k] * P[k * n + j]
+                t[i][j] = acc
+        for i in range(n):
+            for j in range(i, n):
+                acc = 0.0
+                for k in range(n):
+                    acc = acc + t[i][k] * Phi[j][k]
+                if i == j:
+                    acc = acc + self.q_dt[i]
+                P[i * n + j] = acc
+                P[j * n + i] = acc
+
+    def _kf_update(self, ph: list[float], nu: float, s: float) -> None:
+        """The Kalman update (``bf_kf_update``)."""
+        n = self.n_xi
+        P = self.P
+        k = [0.0] * n
+        for i in range(n):
+            k[i] = ph[i] / s
+            self.eta2[i] = self.eta2[i] + k[i] * nu
+        for i in range(n):
+            for j in range(i, n):
+                v = P[i * n + j] - ph[i] * k[j]
+                if i == j and not v >= self.p_min:
+                    v = self.p_min
+                P[i * n + j] = v
+                P[j * n + i] = v
+
+    def _reseed(self, zpt: float) -> None:
+        n = self.n_xi
+        self.eta2 = [zpt] + [0.0] * (n - 1)
+        self.P = [0.0] * (n * n)
+        for i in range(n):
+            self.P[i * n + i] = self.p0[i]
+
+    def init_range(self, depth: float, rng: float, pitch: float) -> None:
+        """Start from the first raw range and the AHRS pitch (``bf_init_range``).
+
+        Parameters
+        ----------
+        depth : float
+            Depth (m).
+        rng : float
+            Range along the beam (m); invalid: as an invalid altitude in :meth:`init`.
+        pitch : float
+            AHRS pitch (rad, nose up); NaN: none (0 is assumed).
+        """
+        depth, rng, pitch = float(depth), float(rng), float(pitch)
+        th = pitch if self._pitch_ok(pitch) else 0.0
+        a = 0.0 if self.r_vertical else th + self.r_mount
+        self.init(depth, rng * math.cos(self._answer(a, 0.0)) if self._range_ok(rng) else -1.0)
+        self.hist_pitch = [th] * self.hist
+
+    def step_range(self, depth: float, rng: float, fresh: int | bool, pitch: float
+                   ) -> tuple[float, float, int]:
+        """One control period with the raw range of the echo sounder (``bf_step_range``).
+
+        Parameters
+        ----------
+        depth : float
+            Depth (m, positive down), sampled every call.
+        rng : float
+            Range along the beam (m); used only if ``fresh``; 0, NaN or at/beyond the
+            maximum range is no return.
+        fresh : int or bool
+            Non-zero when ``rng`` is a new sample.
+        pitch : float
+            AHRS pitch (rad, nose up); NaN: none (the estimate ``eta_theta`` is used).
+
+        Returns
+        -------
+        u_ref, q_ref, flags
+            As :meth:`step`.
+        """
+        depth, rng, pitch = float(depth), float(rng), float(pitch)
+        fl = self.flags
+        n = self.n_xi
+        flags, reinit, depth_used = self._front(depth)
+        head = self.hist_head + 1
+        if head >= self.hist:
+            head = 0
+        self.hist_head = head
+        self.hist_depth[head] = depth_used
+        self.hist_pitch[head] = pitch if self._pitch_ok(pitch) else self.eta1[2]
+        if not reinit:
+            self._kf_predict()
+        if fresh:
+            if self._range_ok(rng):
+                lat = self.r_delay + self.r_two_over_c * rng
+                kf = lat / self.dt - 1.0e-6
+                k = 0
+                if kf >= float(self.hist - 1):
+                    k = self.hist - 1
+                elif kf > 0.0:
+                    k = int(kf)
+                    if float(k) < kf:
+                        k = k + 1
+                idx = (head + self.hist - k) % self.hist
+                back = self.V_d * (self.dt * float(k))
+                a = 0.0 if self.r_vertical else self.hist_pitch[idx] + self.r_mount
+                sl = self._slope(self.eta2, rng * math.sin(a) - back)
+                phi = self._answer(a, sl)
+                d = rng * math.sin(phi) - back
+                zpt = self.hist_depth[idx] + rng * math.cos(phi)
+                h = self._row(d)
+                nu = zpt
+                for i in range(n):
+                    nu = nu - h[i] * self.eta2[i]
+                sig = self.sigma0 + self.sigma_rel * rng
+                gp = rng * (abs(math.sin(phi)) + abs(sl) * math.cos(phi)) * self.sigma_pitch
+                s = sig * sig + gp * gp
+                ph = [0.0] * n
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(n):
+                        acc = acc + self.P[i * n + j] * h[j]
+                    ph[i] = acc
+                    s = s + h[i] * acc
+                gate = self.gate_sigmas * math.sqrt(s)
+                if gate < self.gate_m:
+                    gate = self.gate_m
+                in_outage = self.alt_age_steps > self.outage_steps
+                if (not in_outage) and abs(nu) > gate \
+                        and self.reject_count < self.gate_max_reject:
+                    flags |= fl["ALT_OUTLIER"]
+                    self.reject_count += 1
+                    self._age()
+                else:
+                    if in_outage:
+                        self._reseed(zpt)
+                    elif not reinit:
+                        self._kf_update(ph, nu, s)
+                    self.z_s_hold = zpt
+                    self.alt_age_steps = 0
+                    self.reject_count = 0
+                    self.outage_active = 0
+            else:
+                flags |= fl["ALT_INVALID"]
+                self._age()
+        else:
+            flags |= fl["ALT_STALE"]
+            self._age()
+        flags |= self._outage()
+        if not reinit and not (self._bounded(self.eta2) and self._bounded(self.P)):
+            reinit = True
+        return self._back(flags, reinit, True)
+
+    def _back(self, flags: int, reinit: bool, kf: bool) -> tuple[float, float, int]:
+        """Steps 5 to 7 (``bf_back``): re-initialisation, the reference depth, the law."""
         if reinit:
-            flags |= fl["REINIT"]
+            flags |= self.flags["REINIT"]
             self._reset()
-        # 6. move the reference depth with the vehicle
-        shift = self.eta1[0] - h_d
+        shift = self.eta1[0] - self.h_d
         if abs(shift) > self.recenter_m:
             new_ref = self.z_ref + shift
             applied = new_ref - self.z_ref
@@ -537,12 +786,24 @@ class ReferenceController:
             self.eta2[0] = self.eta2[0] - applied
             self.z_s_hold = self.z_s_hold - applied
             self.z_hold = self.z_hold - applied
-        # 7. law
-        u, q, flags = self._law(flags)
+            self.hist_depth = [v - applied for v in self.hist_depth]
+        zf = self.z_s_hold
+        if kf:
+            n = self.n_xi
+            fe = 0.0
+            var = 0.0
+            for i in range(n):
+                acc = 0.0
+                for j in range(n):
+                    acc = acc + self.P[i * n + j] * self.F[j]
+                var = var + self.F[i] * acc
+                fe = fe + self.F[i] * self.eta2[i]
+            zf = fe - self.floor_sigmas * math.sqrt(var if var > 0.0 else 0.0)
+        u, q, flags = self._law(flags, zf)
         self.q_prev = q
         return u, q, flags
 
-    def _law(self, flags: int) -> tuple[float, float, int]:
+    def _law(self, flags: int, zf: float) -> tuple[float, float, int]:
         fl = self.flags
         eta1 = self.eta1
         eta2 = self.eta2
@@ -569,7 +830,7 @@ class ReferenceController:
             flags |= fl["DEPTH_ERROR_BOUNDED"]
         if not self.outage_active:
             # altitude floor: eta_z - z_s = h_d - (estimated altitude)
-            deficit = (eta1[0] - self.z_s_hold) - self.floor_m
+            deficit = (eta1[0] - zf) - self.floor_m
             if deficit > ez:
                 ez = deficit if deficit < 5.0 * self.e_max else 5.0 * self.e_max
                 flags |= fl["ALT_FLOOR"]

@@ -19,6 +19,7 @@ from bottomfollow.designer import regulator
 from bottomfollow.designer.config import CollocationMethod, Config
 from bottomfollow.designer.design.gains import GainSet, design_gains
 from bottomfollow.designer.design.stability import Stability, analyse
+from bottomfollow.designer.instruments import from_config, history_length
 from bottomfollow.designer.model import Model, build_model
 from bottomfollow.designer.regulator import RegulatorTable
 
@@ -183,10 +184,12 @@ def run_design(cfg: Config, progress: Progress | None = None) -> Design:
     Raises
     ------
     designer.config.ConfigError
-        Given gains that are not Hurwitz.
+        Given gains that are not Hurwitz, or a ``[sensor]`` the controller cannot
+        take (checked first: a latency longer than its history).
     designer.regulator.RegulatorError
         The regulator equations did not converge.
     """
+    history_length(from_config(cfg), float(cfg.sampling.dt_control))  # consistency first
     say = progress or (lambda _msg: None)
     timing: dict[str, float] = {}
     t_all = time.perf_counter()

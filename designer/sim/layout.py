@@ -11,7 +11,7 @@ from bottomfollow.designer.controller.flags import c_defines
 from bottomfollow.designer.sim.sixdof import SD_FIELDS
 
 #: Version of the core's C interface (``sim_abi_version``): bump it when the layouts change.
-SIM_ABI = 10
+SIM_ABI = 11
 
 #: Columns of the log (one row per ``log_dt``, at control instants, after the
 #: controller's step). ``z_s_est`` is the seabed depth the controller believes
@@ -35,9 +35,12 @@ P_FIELDS = (
     # rays, min/max range (m), sound speed (m/s), processing delay (s), noise
     # (m, fraction), dropout probability, no-return value, outlier probability and
     # size (m), side-lobe angle (rad) and cosine of its incidence limit); AHRS flag
+    # (1: AHRS errors drawn), no-AHRS flag (1: the vehicle has none; the regulator
+    # gets NaN, the baselines no tilt compensation); 1: the regulator takes the raw
+    # range through bf_step_range (a body-fixed beam), 0: bf_step (the ideal altimeter)
     "n_depth", "sn_vertical", "sn_mount", "sn_half", "sn_n_rays", "sn_rmin", "sn_rmax",
     "sn_c", "sn_delay", "sn_noise", "sn_noise_rel", "sn_drop", "sn_noret", "sn_out_p",
-    "sn_out_m", "sn_sl", "sn_sl_cos", "sn_ahrs",
+    "sn_out_m", "sn_sl", "sn_sl_cos", "sn_ahrs", "sn_no_ahrs", "reg_range",
 )
 P = {name: i for i, name in enumerate(P_FIELDS)}
 

@@ -58,7 +58,9 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
     diverged = False
     n_depth = int(Pv[P["n_depth"]])
     has_ahrs = Pv[P["sn_ahrs"]] != 0.0
-    tilt = Pv[P["sn_vertical"]] == 0.0 and spec.controller in ("simple", "pid")
+    no_ahrs = Pv[P["sn_no_ahrs"]] != 0.0
+    tilt = Pv[P["sn_vertical"]] == 0.0 and spec.controller in ("simple", "pid") and not no_ahrs
+    ranged = Pv[P["reg_range"]] != 0.0 and hasattr(controller, "step_range")
     pending: deque[tuple[int, float]] = deque()  # (delivery step, range): the ring buffer
     depth = math.nan
     for k in range(n_ctrl):
@@ -83,9 +85,15 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
         alt_in = alt
         if tilt:  # the baselines' tilt compensation (as tilt_factor in sim_core.c)
             alt_in = alt * tilt_factor(pitch_m + float(Pv[P["sn_mount"]]))
-        if k == 0:
-            controller.init(depth, alt_in)
-        out = controller.step(depth, alt_in, fresh)
+        if ranged:  # the raw range and the AHRS pitch (NaN: none), bf_step_range
+            pitch_in = math.nan if no_ahrs else pitch_m
+            if k == 0:
+                controller.init_range(depth, alt_in, pitch_in)
+            out = controller.step_range(depth, alt_in, fresh, pitch_in)
+        else:
+            if k == 0:
+                controller.init(depth, alt_in)
+            out = controller.step(depth, alt_in, fresh)
         q_last = q_ref
         u_ref, q_ref = float(out[0]), float(out[1])
         flags = int(out[2]) if len(out) > 2 else 0

@@ -109,7 +109,7 @@ def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions
         if not o.log_dt > 0:
             raise ConfigError("log_dt", f"must be > 0, got {o.log_dt!r}")
         log_every = max(1, int(round(o.log_dt / s.dt_control)))
-    sensors = sns.resolve(o.sensor)
+    sensors = sns.from_config(cfg) if o.sensor is None else sns.resolve(o.sensor)
     sn = sns.pack(sensors, s.dt_control, s.dt_altimeter)
     n_alt = int(sn["n_alt"])
     rng = np.random.default_rng(o.seed)

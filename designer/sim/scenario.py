@@ -143,10 +143,11 @@ class SimOptions:
         (or ``cfg.vehicle``), so the Monte Carlo perturbs them too.
     sixdof : SixDofParams or None
         The 6-DOF parameters beyond Table 1; ``None``: ``SixDofParams()``.
-    sensor : Sensors or str
+    sensor : Sensors or str or None
         The sensors the plant measures with (:mod:`.sensors`): a preset name
-        (``ideal``, the default: the vertical altitude below the vehicle, or a
-        real instrument) or a :class:`~.sensors.Sensors`.
+        (``ideal``: the vertical altitude below the vehicle, the paper's; or a
+        real instrument) or a :class:`~.sensors.Sensors`; ``None`` (default): the
+        configuration's ``[sensor]``, the instrument the design assumes.
     """
 
     t_final: float = 1000.0
@@ -164,7 +165,7 @@ class SimOptions:
     converge_tol: float | None = None
     plant: Plant | str = Plant.VERTICAL
     sixdof: SixDofParams | None = None
-    sensor: Sensors | str = "ideal"
+    sensor: Sensors | str | None = None
 
 
 def default_initial_depth(seabed: Seabed, cfg: Config) -> float:

@@ -75,7 +75,9 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
     long n_depth = (long)P[P_n_depth], ring_due[SENS_RING], ring_head = 0, ring_n = 0;
     double ring_val[SENS_RING];
     int has_ahrs = P[P_sn_ahrs] != 0.0;
-    int tilt = P[P_sn_vertical] == 0.0;  /* a body-fixed beam */
+    int no_ahrs = P[P_sn_no_ahrs] != 0.0;
+    int tilt = P[P_sn_vertical] == 0.0 && !no_ahrs;  /* a body-fixed beam, an AHRS */
+    int reg_range = P[P_reg_range] != 0.0;
     double fh = 1.0 / (double)P[P_n_sub];
     int kind = (int)P[P_ctrl], diverged = 0, i;
     int plant6 = P[P_plant] != 0.0;
@@ -157,8 +159,15 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
 #if BF_HAVE_REGULATOR
         else {
             bf_real ur_ = 0, qr_ = 0;
-            if (k == 0) bf_init(&creg, (bf_real)depth, (bf_real)alt);
-            flags = bf_step(&creg, (bf_real)depth, (bf_real)alt, fresh, &ur_, &qr_);
+            if (reg_range) {  /* the raw range and the AHRS pitch (NaN: none) */
+                bf_real pitch_ = no_ahrs ? (bf_real)NAN : (bf_real)cpid.theta;
+                if (k == 0) bf_init_range(&creg, (bf_real)depth, (bf_real)alt, pitch_);
+                flags = bf_step_range(&creg, (bf_real)depth, (bf_real)alt, fresh, pitch_,
+                                      &ur_, &qr_);
+            } else {
+                if (k == 0) bf_init(&creg, (bf_real)depth, (bf_real)alt);
+                flags = bf_step(&creg, (bf_real)depth, (bf_real)alt, fresh, &ur_, &qr_);
+            }
             u_ref = (double)ur_;
             q_ref = (double)qr_;
         }

@@ -1,0 +1,222 @@
+"""The echo-sounder path ``bf_init_range`` / ``bf_step_range`` (design notes, item 15).
+
+* oracles: the measurement row is ``F expm(S d / V_d)``; over a flat seabed the first
+  echo of a tilted pencil beam gives ``depth + r cos(theta + mount)``; the Kalman
+  filter's covariance stays symmetric and positive;
+* C (gcc and clang, double) equals the Python reference bit for bit on seeded
+  random sequences with latency, a wide beam and no AHRS; float stays finite,
+  saturated and close;
+* hostile inputs (NaN, Inf, negative, beyond the maximum range, pitch beyond +/-90
+  deg) give finite, saturated outputs in both;
+* bad sensor configuration is exit 2 naming the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+from test_codegen import INPUT_BITS, TOL_FLOAT, Builds, _cast
+
+from bottomfollow.designer.config import Sensor, default_config
+from bottomfollow.designer.controller.params import controller_params
+from bottomfollow.designer.controller.reference import ReferenceController
+from bottomfollow.designer.design import Design, run_design
+from bottomfollow.designer.model import build_model
+
+HOSTILE = (math.nan, math.inf, -math.inf, -1.0, 0.0, 1e-30, 5.0, 99.99, 100.0, 1e6, -1e6,
+           2.0, -2.0, 7.0)
+
+
+def _design(sensor: Sensor, name: str) -> Design:
+    cfg = dataclasses.replace(default_config(), name=name, sensor=sensor)
+    return run_design(cfg)
+
+
+@pytest.fixture(scope="module")
+def designs() -> dict[str, Design]:
+    return {
+        "imagenex852": _design(Sensor(preset="imagenex852"), "rng_imagenex"),
+        "ping2": _design(Sensor(preset="ping2"), "rng_ping2"),
+        "psa916_noahrs": _design(Sensor(preset="psa916", ahrs=False, mount_deg=10.0),
+                                 "rng_psa916"),
+    }
+
+
+@pytest.fixture(scope="module")
+def builds(tmp_path_factory: pytest.TempPathFactory) -> Builds:
+    return Builds(tmp_path_factory.mktemp("bf_range"))
+
+
+def test_measurement_row_is_the_rotated_exo_output() -> None:
+    cfg = default_config()
+    model = build_model(cfg)
+    ref = ReferenceController(controller_params(run_design(cfg)))
+    rng = np.random.default_rng(4)
+    for d in (-7.3, 0.0, 2.5, 41.0):
+        want = np.asarray(model.F) @ expm(np.asarray(model.S) * d / cfg.mission.V_d)
+        assert np.allclose(ref._row(d), want, atol=1e-13)
+        xi = rng.normal(size=want.size)
+        h = 1e-5
+        num = (np.asarray(ref._row(d + h)) @ xi - np.asarray(ref._row(d - h)) @ xi) / (2 * h)
+        assert ref._slope(list(xi), d) == pytest.approx(num, rel=1e-6, abs=1e-9)
+    phi = np.asarray(controller_params(run_design(cfg))["range"]["Phi"])
+    assert np.allclose(phi, expm(np.asarray(model.S) * cfg.sampling.dt_control), atol=1e-15)
+
+
+def test_flat_seabed_pencil_beam_places_the_echo(designs: dict[str, Design]) -> None:
+    d = designs["imagenex852"]
+    p = controller_params(d)
+    ref = ReferenceController(p)
+    depth, h, pitch = 40.0, 6.0, math.radians(20.0)
+    r = h / math.cos(pitch)  # the axis ray of a tilted beam over a flat seabed
+    ref.init_range(depth, r, pitch)
+    # the first echo of a 10-degree cone over a flat seabed is the nearest point: the
+    # vertical when the cone holds it; here it does not, so the cone's edge at 15 deg
+    edge = pitch - p["range"]["half_beam"]
+    assert ref.z_s_hold + ref.z_ref == pytest.approx(depth + r * math.cos(edge), abs=1e-12)
+    # steady flight level over the flat seabed at the true range: the estimate settles
+    for _ in range(3000):
+        ref.step_range(depth, h / math.cos(edge), 1, pitch)
+    assert ref.seabed_estimate() == pytest.approx(depth + h, abs=0.05)
+    n = ref.n_xi
+    P = np.asarray(ref.P).reshape(n, n)
+    assert np.array_equal(P, P.T)
+    assert np.all(np.linalg.eigvalsh(P) > 0.0)
+
+
+def _sequence(n: int, seed: int) -> list[tuple[float, float, int, float]]:
+    """Plausible-but-rough inputs: a slow climb over a wavy seabed, noise, dropouts,
+    outliers, no-return values, pitch noise and NaN pitch spells."""
+    g = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        t = 0.01 * k
+        depth = 45.0 - 0.05 * t + 0.02 * g.standard_normal()
+        pitch = 0.3 * math.sin(0.2 * t) + 0.01 * g.standard_normal()
+        rng = 5.0 + 2.0 * math.sin(0.1 * t) + 0.1 * g.standard_normal()
+        u = g.uniform()
+        if u < 0.03:
+            rng = math.nan
+        elif u < 0.05:
+            rng = rng - 3.0 * g.uniform()
+        elif u < 0.06:
+            rng = 0.0
+        elif u < 0.07:
+            rng = 200.0
+        if 3000 <= k < 3400:
+            pitch = math.nan
+        out.append((depth, rng, int(k % 10 == 0), pitch))
+    return out
+
+
+@pytest.mark.parametrize("which", ["imagenex852", "ping2", "psa916_noahrs"])
+def test_c_equals_python_bitwise(which: str, designs: dict[str, Design], builds: Builds
+                                 ) -> None:
+    design = designs[which]
+    seq = _sequence(6000, seed={"imagenex852": 1, "ping2": 2, "psa916_noahrs": 3}[which])
+    params = controller_params(design)
+    for real in ("double", "float"):
+        cast = _cast(real)
+        ref = ReferenceController(params)
+        ref.init_range(cast(seq[0][0]), cast(seq[0][1]), cast(seq[0][3]))
+        out_p = [ref.step_range(cast(a), cast(b), f, cast(p)) for a, b, f, p in seq]
+        for cc in ("gcc", "clang"):
+            c = builds.controller(design, real, cc)
+            c.init_range(seq[0][0], seq[0][1], seq[0][3])
+            out_c = [c.step_range(*s) for s in seq]
+            uc = np.array(out_c)
+            up = np.array(out_p)
+            lim = np.array([params["u_max"], params["q_max"]])
+            assert np.all(np.isfinite(uc[:, :2])) and np.all(np.abs(uc[:, :2]) <= lim)
+            if real == "double":
+                assert np.array_equal(uc, up), (which, cc)
+                snap_c, snap_p = c.snapshot(), ref.snapshot()
+                for key, val in snap_p.items():
+                    assert np.array_equal(np.asarray(snap_c[key], dtype=float),
+                                          np.asarray(val, dtype=float)), key
+            else:
+                # single precision: the input flags agree; the commands are compared
+                # one step at a time from the C controller's own state (the rounding
+                # of one step), as tests/test_codegen.py does for bf_step
+                fc, fp = uc[:, 2].astype(int), up[:, 2].astype(int)
+                assert np.mean((fc & INPUT_BITS) == (fp & INPUT_BITS)) > 0.99
+                c.init_range(seq[0][0], seq[0][1], seq[0][3])
+                worst = 0.0
+                for k, st in enumerate(seq):
+                    if k % 50 == 49:
+                        ref.restore(c.snapshot())
+                        a = np.array(ref.step_range(cast(st[0]), cast(st[1]), st[2],
+                                                    cast(st[3]))[:2])
+                        b = np.array(c.step_range(*st)[:2])
+                        worst = max(worst, float(np.max(np.abs(a - b) / np.maximum(1, abs(a)))))
+                    else:
+                        c.step_range(*st)
+                print(f"float one-step {which} {cc}: {worst:.2e}")
+                # the echo's placement adds sinf/cosf of the beam angle and of each
+                # harmonic, and the Kalman gain: measured 4e-6 to 1.5e-4
+                assert worst <= 2 * TOL_FLOAT, (which, cc, worst)
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_hostile_inputs_finite_and_saturated(real: str, designs: dict[str, Design],
+                                             builds: Builds) -> None:
+    design = designs["ping2"]
+    p = controller_params(design)
+    c = builds.controller(design, real)
+    ref = ReferenceController(p)
+    cast = _cast(real)
+    pitches = (math.nan, math.inf, -math.inf, 2.0, -2.0, math.radians(95.0), 0.1, -0.4)
+    for d0 in HOSTILE[:6]:
+        for r0 in HOSTILE:
+            c.init_range(d0, r0, 0.1)
+            ref.init_range(cast(d0), cast(r0), cast(0.1))
+            for depth in (40.0, d0):
+                for rng in HOSTILE:
+                    for pitch in pitches:
+                        for fresh in (0, 1):
+                            uc, qc, fc = c.step_range(depth, rng, fresh, pitch)
+                            up, qp, fp = ref.step_range(cast(depth), cast(rng), fresh,
+                                                        cast(pitch))
+                            for v, lim in ((uc, p["u_max"]), (qc, p["q_max"]),
+                                           (up, p["u_max"]), (qp, p["q_max"])):
+                                assert math.isfinite(v) and abs(v) <= lim
+                            if real == "double":
+                                assert (uc, qc, fc) == (up, qp, fp)
+            assert np.all(np.isfinite(c.state()))
+    assert c.lib.bf_step_range(None, 1.0, 1.0, 1, 0.0, None, None) != 0
+    c.lib.bf_init_range(None, 1.0, 1.0, 0.0)
+
+
+@pytest.mark.parametrize(("line", "field"), [
+    ('preset = "nope"', "sensor.preset"), ("beam_deg = 0.0", "sensor.beam_deg"),
+    ("beam_deg = 90.0", "sensor.beam_deg"), ("mount_deg = 46", "sensor.mount_deg"),
+    ("mount_deg = -50", "sensor.mount_deg"), ("rate_hz = -5", "sensor.rate_hz"),
+    ("processing_delay_s = -0.1", "sensor.processing_delay_s"),
+    ("depth_rate_hz = -1", "sensor.depth_rate_hz"), ("ahrs = 3", "sensor.ahrs"),
+    ("processing_delay_s = 30.0", "sensor.processing_delay_s"),
+])
+def test_bad_sensor_config_is_exit_2(line: str, field: str, tmp_path: Path) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(f"[sensor]\n{line}\n")
+    for cmd in (["design", str(cfg), "--out", str(tmp_path / "o")],
+                ["simulate", str(cfg), "--seabed", "sinusoid", "--t-final", "5"]):
+        out = subprocess.run([sys.executable, "-m", "bottomfollow", *cmd],
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode == 2, (cmd, out.stdout, out.stderr)
+        assert field in out.stderr and "Traceback" not in out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_unknown_sensor_option_is_exit_2() -> None:
+    out = subprocess.run([sys.executable, "-m", "bottomfollow", "simulate", "--seabed",
+                          "sinusoid", "--sensor", "sonar9000"], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 2 and "--sensor" in out.stderr and "imagenex852" in out.stderr
