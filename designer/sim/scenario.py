@@ -146,8 +146,9 @@ class SimOptions:
     sensor : Sensors or str or None
         The sensors the plant measures with (:mod:`.sensors`): a preset name
         (``ideal``: the vertical altitude below the vehicle, the paper's; or a
-        real instrument) or a :class:`~.sensors.Sensors`; ``None`` (default): the
-        configuration's ``[sensor]``, the instrument the design assumes.
+        real instrument) or a :class:`~.sensors.Sensors`; ``None``: the
+        configuration's ``[sensor]``, the instrument the design assumes. The API's
+        default is ``ideal`` (the paper's figures); the command line's is ``None``.
     """
 
     t_final: float = 1000.0
@@ -165,7 +166,7 @@ class SimOptions:
     converge_tol: float | None = None
     plant: Plant | str = Plant.VERTICAL
     sixdof: SixDofParams | None = None
-    sensor: Sensors | str | None = None
+    sensor: Sensors | str | None = "ideal"
 
 
 def default_initial_depth(seabed: Seabed, cfg: Config) -> float:
