@@ -420,6 +420,9 @@ class RangeObserver:
         ``process_gain hw_i^2 V_d / T_x`` (m^2/s) on each of its two states, with
         ``hw_i`` the box half-width of that harmonic, and ``xi_0`` the same with
         ``hw``: each amplitude may wander by its box over one horizon ``T_x``.
+    mean_process_gain : float
+        The same for ``xi_0``, the mean depth, which has to follow the trends a
+        Fourier series over ``T_x`` does not hold (a seabed deepening along the track).
     sigma_min_m : float
         Range noise (m, std) assumed on top of the sensor's figures (seabed texture
         and the model's unmodelled wavelengths).
@@ -439,6 +442,7 @@ class RangeObserver:
     """
 
     process_gain: float = 1.0e-4
+    mean_process_gain: float = 1.0e-2
     sigma_min_m: float = 0.05
     floor_sigmas: float = 3.0
     gate_sigmas: float = 5.0
@@ -797,7 +801,7 @@ def validate(cfg: Config) -> None:
     if not 0 <= sf.gate_max_reject <= 1000:
         raise ConfigError("safety.gate_max_reject", "must be in [0, 1000]")
     ro = cfg.range_observer
-    for name in ("process_gain", "sigma_min_m", "floor_sigmas", "gate_sigmas",
+    for name in ("process_gain", "mean_process_gain", "sigma_min_m", "floor_sigmas", "gate_sigmas",
                  "pitch_sigma_deg", "direction_sigma_deg"):
         _positive(f"range_observer.{name}", getattr(ro, name))
 

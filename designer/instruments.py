@@ -296,3 +296,10 @@ def history_length(sensors: Sensors, dt: float) -> int:
         raise ConfigError("sensor.processing_delay_s", f"a latency of {lat:g} s is "
                           f"{n - 1} control periods; at most {HIST_MAX - 1} are supported")
     return max(n, 1)
+
+
+def ping_steps(sensors: Sensors, dt_altimeter: float, dt: float) -> int:
+    """Control periods per ping of the echo sounder (at least 1): ``1 / rate_hz``, or
+    ``dt_altimeter`` for a sensor without a rate of its own, over ``dt``."""
+    period = dt_altimeter if sensors.echo.rate_hz is None else 1.0 / sensors.echo.rate_hz
+    return max(1, int(round(period / dt)))

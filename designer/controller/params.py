@@ -41,6 +41,9 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
      "bf_step_range: depth - z_ref of the last BF_HIST periods (m), newest at hist_head"),
     ("hist_pitch", "bf_real", "hist", "bf_step_range: the pitch used in those periods (rad)"),
     ("hist_head", "uint32_t", None, "bf_step_range: index of the newest history entry"),
+    ("corr", "bf_real", "n_xi",
+     "bf_step_range: Kalman correction still to apply, spread over a ping period (m)"),
+    ("corr_left", "uint32_t", None, "bf_step_range: control periods left to spread corr over"),
 )
 
 #: C dimension of each symbolic length of :data:`STATE_MEMBERS`.

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from bottomfollow.designer.config import Config
-from bottomfollow.designer.instruments import from_config, history_length
+from bottomfollow.designer.instruments import from_config, history_length, ping_steps
 
 #: Floor of the covariance's diagonal (m^2): keeps it positive in single precision.
 P_MIN = 1.0e-9
@@ -71,7 +71,9 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     dict
         ``vertical`` (the ideal altimeter: the range is the vertical altitude),
         ``mount``, ``half_beam`` (rad), ``range_max`` (m), ``two_over_c`` (s/m),
-        ``delay`` (s), ``hist`` (``BF_HIST``), ``Phi`` (``exp(S dt)``, row-major
+        ``delay`` (s), ``hist`` (``BF_HIST``), ``spread`` (control periods per ping:
+        each Kalman correction is applied over that many, so that the pings' steps
+        in the estimate do not become steps of ``q_ref``), ``Phi`` (``exp(S dt)``, row-major
         nested lists), ``q_dt`` (diagonal of ``Q dt``, m^2), ``p0`` (diagonal of the
         initial covariance, m^2), ``Omega`` (harmonic wavenumbers, rad/m),
         ``sigma0`` (m), ``sigma_rel`` (-), ``floor_sigmas``, ``gate_sigmas``,
@@ -95,7 +97,7 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     ro = cfg.range_observer
     hw = float(cfg.half_width)
     rate = V_d / T_x  # horizons per second (1/s)
-    q_dt = [ro.process_gain * hw * hw * rate * dt]
+    q_dt = [ro.mean_process_gain * hw * hw * rate * dt]
     p0 = [float(cfg.exo.amplitude) ** 2]
     for i in range(N):
         hw_i = hw / (i + 1)
@@ -120,11 +122,15 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         "two_over_c": 0.0 if math.isinf(e.sound_speed_mps) else 2.0 / e.sound_speed_mps,
         "delay": float(e.processing_delay_s),
         "hist": history_length(sensors, dt),
+        "spread": ping_steps(sensors, float(cfg.sampling.dt_altimeter), dt),
         "Phi": np.asarray(Phi, dtype=float).tolist(),
         "q_dt": q_dt,
         "p0": p0,
         "Omega": Omega,
-        "sigma0": float(ro.sigma_min_m + e.noise_m),
+        # independent noises add in variance: the floor, the instrument's constant
+        # part, the [disturbance] altitude noise (uniform within its bound: std b/sqrt 3)
+        "sigma0": math.sqrt(ro.sigma_min_m ** 2 + e.noise_m ** 2
+                            + cfg.disturbance.noise_altitude ** 2 / 3.0),
         "sigma_rel": float(e.noise_rel),
         "floor_sigmas": float(ro.floor_sigmas),
         "gate_sigmas": float(ro.gate_sigmas),

@@ -313,6 +313,9 @@ class ReferenceController:
         self.floor_sigmas = float(r["floor_sigmas"])
         self.gate_sigmas = float(r["gate_sigmas"])
         self.p_min = float(r["p_min"])
+        self.spread = int(r["spread"])
+        self.corr = [0.0] * self.n_xi
+        self.corr_left = 0
         self.sigma_pitch = float(r["sigma_pitch"])
 
         self.P = [0.0] * (self.n_xi * self.n_xi)
@@ -381,6 +384,8 @@ class ReferenceController:
             "hist_depth": list(self.hist_depth),
             "hist_pitch": list(self.hist_pitch),
             "hist_head": self.hist_head,
+            "corr": list(self.corr),
+            "corr_left": self.corr_left,
         }
 
     def restore(self, snap: dict[str, Any]) -> None:
@@ -403,6 +408,8 @@ class ReferenceController:
         self.hist_depth = [float(v) for v in snap["hist_depth"]]
         self.hist_pitch = [float(v) for v in snap["hist_pitch"]]
         self.hist_head = int(snap["hist_head"])
+        self.corr = [float(v) for v in snap["corr"]]
+        self.corr_left = int(snap["corr_left"])
         if len(self.P) != self.n_xi * self.n_xi or len(self.hist_depth) != self.hist:
             raise ValueError("snapshot has the wrong covariance or history dimensions")
 
@@ -420,10 +427,7 @@ class ReferenceController:
         self.reject_count = 0
         self.outage_active = 0
         self.z_hold = self.eta1[0]
-        n = self.n_xi
-        self.P = [0.0] * (n * n)
-        for i in range(n):
-            self.P[i * n + i] = self.p0[i]
+        self._p_reset()
         self.hist_depth = [self.eta1[0] - self.h_d] * self.hist
         self.hist_pitch = [0.0] * self.hist
         self.hist_head = 0
@@ -614,14 +618,19 @@ class ReferenceController:
         n = self.n_xi
         Phi, P = self.Phi, self.P
         x = [0.0] * n
+        y = [0.0] * n
         for i in range(n):
             acc = 0.0
+            acd = 0.0
             for j in range(n):
                 acc = acc + Phi[i][j] * self.eta2[j]
+                acd = acd + Phi[i][j] * self.corr[j]
             x[i] = acc
+            y[i] = acd
         t = [[0.0] * n for _ in range(n)]
         for i in range(n):
             self.eta2[i] = x[i]
+            self.corr[i] = y[i]
             for j in range(n):
                 acc = 0.0
                 for k in range(n):
@@ -644,7 +653,8 @@ class ReferenceController:
         k = [0.0] * n
         for i in range(n):
             k[i] = ph[i] / s
-            self.eta2[i] = self.eta2[i] + k[i] * nu
+            self.corr[i] = self.corr[i] + k[i] * nu
+        self.corr_left = self.spread
         for i in range(n):
             for j in range(i, n):
                 v = P[i * n + j] - ph[i] * k[j]
@@ -653,12 +663,28 @@ class ReferenceController:
                 P[i * n + j] = v
                 P[j * n + i] = v
 
-    def _reseed(self, zpt: float) -> None:
+    def _p_reset(self) -> None:
+        """``P = diag(P0)``, no correction pending (``bf_p_reset``)."""
         n = self.n_xi
-        self.eta2 = [zpt] + [0.0] * (n - 1)
         self.P = [0.0] * (n * n)
         for i in range(n):
             self.P[i * n + i] = self.p0[i]
+        self.corr = [0.0] * n
+        self.corr_left = 0
+
+    def _spread(self) -> None:
+        """One period's share of the pending correction (``bf_spread``)."""
+        if self.corr_left > 0:
+            f = 1.0 / float(self.corr_left)
+            for i in range(self.n_xi):
+                dx = self.corr[i] * f
+                self.eta2[i] = self.eta2[i] + dx
+                self.corr[i] = self.corr[i] - dx
+            self.corr_left -= 1
+
+    def _reseed(self, zpt: float) -> None:
+        self.eta2 = [zpt] + [0.0] * (self.n_xi - 1)
+        self._p_reset()
 
     def init_range(self, depth: float, rng: float, pitch: float) -> None:
         """Start from the first raw range and the AHRS pitch (``bf_init_range``).
@@ -711,6 +737,7 @@ class ReferenceController:
         self.hist_pitch[head] = pitch if self._pitch_ok(pitch) else self.eta1[2]
         if not reinit:
             self._kf_predict()
+            self._spread()
         if fresh:
             if self._range_ok(rng):
                 lat = self.r_delay + self.r_two_over_c * rng
@@ -732,7 +759,7 @@ class ReferenceController:
                 h = self._row(d)
                 nu = zpt
                 for i in range(n):
-                    nu = nu - h[i] * self.eta2[i]
+                    nu = nu - h[i] * (self.eta2[i] + self.corr[i])
                 sig = self.sigma0 + self.sigma_rel * rng
                 gp = rng * (abs(math.sin(phi)) + abs(sl) * math.cos(phi)) * self.sigma_pitch
                 s = sig * sig + gp * gp
@@ -768,7 +795,8 @@ class ReferenceController:
             flags |= fl["ALT_STALE"]
             self._age()
         flags |= self._outage()
-        if not reinit and not (self._bounded(self.eta2) and self._bounded(self.P)):
+        if not reinit and not (self._bounded(self.eta2) and self._bounded(self.P)
+                               and self._bounded(self.corr)):
             reinit = True
         return self._back(flags, reinit, True)
 

@@ -77,7 +77,9 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
     int has_ahrs = P[P_sn_ahrs] != 0.0;
     int no_ahrs = P[P_sn_no_ahrs] != 0.0;
     int tilt = P[P_sn_vertical] == 0.0 && !no_ahrs;  /* a body-fixed beam, an AHRS */
+#if BF_HAVE_REGULATOR
     int reg_range = P[P_reg_range] != 0.0;
+#endif
     double fh = 1.0 / (double)P[P_n_sub];
     int kind = (int)P[P_ctrl], diverged = 0, i;
     int plant6 = P[P_plant] != 0.0;
