@@ -70,6 +70,20 @@ static void ours_step(real_t depth, real_t altitude, int fresh, real_t *u, real_
 {
     (void)bf_step(&ctl, depth, altitude, fresh, u, q);
 }
+
+/* The echo-sounder path: the same samples as a range along a beam at a fixed AHRS
+   pitch (the cost does not depend on the numbers). */
+#define BENCH_PITCH ((real_t)0.05)
+
+static void range_init(real_t depth, real_t altitude)
+{
+    bf_init_range(&ctl, depth, altitude, BENCH_PITCH);
+}
+
+static void range_step(real_t depth, real_t altitude, int fresh, real_t *u, real_t *q)
+{
+    (void)bf_step_range(&ctl, depth, altitude, fresh, BENCH_PITCH, u, q);
+}
 #endif
 
 #ifdef BENCH_CASADI
@@ -144,6 +158,7 @@ static void cas_step(real_t depth, real_t altitude, int fresh, real_t *u, real_t
 static const impl impls[] = {
 #ifdef BENCH_OURS
     {"ours", ours_setup, ours_state_bytes, ours_init, ours_step},
+    {"range", ours_setup, ours_state_bytes, range_init, range_step},
 #endif
 #ifdef BENCH_CASADI
     {"casadi", cas_setup, cas_state_bytes, cas_init, cas_step},

@@ -442,12 +442,22 @@ def bench_design(label: str, params: dict[str, Any], files: dict[str, str], work
                 recs[(b.impl, ccn, real)] = rec
                 data["builds"].append(rec)
                 timed.append(b)
+            if have_valgrind and real == "double":  # the echo-sounder path beside bf_step
+                rb = Build("range", ccn, real, exe, o_obj, "bf_step_range", o_s)
+                ir_r, _ = ir_per_step(rb, meas_path, s.m_callgrind, work)
+                data.setdefault("range_ir_per_step", {})[ccn] = ir_r
             ns = ns_interleaved(timed, meas_path, s.m_time, s.reps)
             for b in timed:
                 rec = recs[(b.impl, ccn, real)]
                 rec["ns_reps"] = ns[b.impl]
                 rec["ns_per_step"] = statistics.median(ns[b.impl])
     _rows(sec, label, recs, py_ns, cas_err_py, default, s)
+    for ccn, ir_r in data.get("range_ir_per_step", {}).items():
+        base = recs.get(("ours", ccn, "double"), {}).get("ir_per_step")
+        ratio = f", {ir_r / base:.2f} x bf_step" if base else ""
+        sec.add(f"{label}: bf_step_range (echo sounder), {ccn} double",
+                f"{_fmt_int(ir_r)} instr{ratio}: Kalman prediction of xi and P every period, "
+                "the echo's placement and update at each ping")
     return sec
 
 

@@ -28,25 +28,26 @@ def _tool(name: str) -> str:
     return path
 
 
-def _readme_c_example() -> str:
+def _readme_c_examples() -> list[str]:
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     blocks = re.findall(r"```c\n(.*?)```", text, flags=re.S)
     found = [b for b in blocks if '#include "bf_controller.h"' in b]
-    assert found, "README has no C embedding example"
-    return found[0]
+    assert len(found) >= 2, "README lacks the C embedding examples (altimeter, echo sounder)"
+    return found
 
 
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_readme_example_compiles_as_written(real: str, tmp_path: Path) -> None:
-    """The README's C block, unchanged, under the flags the README claims."""
+    """The README's C blocks, unchanged, under the flags the README claims."""
     cc = _tool("gcc")
-    (tmp_path / "example.c").write_text(_readme_c_example(), encoding="utf-8")
     flags = [*ch.STRICT_FLAGS, "-O2", "-I", str(GENERATED)]
     if real == "float":
         flags.append("-DBF_REAL_FLOAT")
-    proc = subprocess.run([cc, *flags, "-c", str(tmp_path / "example.c"), "-o",
-                           str(tmp_path / "example.o")], capture_output=True, text=True)
-    assert proc.returncode == 0 and not proc.stderr.strip(), proc.stderr
+    for i, block in enumerate(_readme_c_examples()):
+        (tmp_path / f"example{i}.c").write_text(block, encoding="utf-8")
+        proc = subprocess.run([cc, *flags, "-c", str(tmp_path / f"example{i}.c"), "-o",
+                               str(tmp_path / f"example{i}.o")], capture_output=True, text=True)
+        assert proc.returncode == 0 and not proc.stderr.strip(), (i, proc.stderr)
 
 
 @pytest.mark.parametrize("real", ["double", "float"])

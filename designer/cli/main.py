@@ -71,6 +71,17 @@ def cmd_design(args: argparse.Namespace) -> int:
     print(f"  autopilot bandwidth: critical {st['lambda_critical']:.4g} 1/s; small-gain "
           f"lambda* {st['lambda_star_integral']:.4g} (integral), {st['lambda_star_bound']:.4g} "
           "(bound)")
+    el = st["echo_loop"]
+    ar = el["altitude_as_range"]
+
+    def _v(x: float) -> str:
+        return "stable" if x < 0.0 else "NOT stable"
+
+    print(f"  echo-sounder loop ({cfg.sensor.preset}), linearised over the envelope: "
+          f"bf_step_range without AHRS {_v(el['range_no_ahrs']['max_re'])} (max Re "
+          f"{el['range_no_ahrs']['max_re']:.3g} 1/s); the raw range taken as altitude "
+          f"{_v(ar['max_re'])} (max Re {ar['max_re']:.3g} 1/s at pitch "
+          f"{ar['at_pitch_deg']:.0f} deg, slope {ar['at_slope']:.2f})")
     print(f"  total {j['timing_s']['total']:.2f} s; wrote {Path(args.out)}/ "
           f"({', '.join(sorted(files))})")
     return EXIT_OK

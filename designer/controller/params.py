@@ -13,7 +13,7 @@ from bottomfollow.codegen.render import canonical_json, params_digest
 from bottomfollow.designer.config import CollocationMethod
 from bottomfollow.designer.controller.flags import FLAG_DOCS, FLAGS
 from bottomfollow.designer.controller.observer import fp_jac_source
-from bottomfollow.designer.controller.range import range_params
+from bottomfollow.designer.design.range_observer import range_params
 from bottomfollow.designer.model import fp_parameters
 
 #: Members of ``struct bf_controller`` in order: name, C type, length (``None``: a
@@ -146,7 +146,7 @@ def controller_params(design: Any) -> dict[str, Any]:
         ``l1 = L1[:, 0]``, ``l2 = L2[:, 1]``, the seabed-observer matrices
         ``M2``, ``m2``, ``dtM2S = dt M2 S``, the limits, the flag bits,
         ``table`` (the regulator lookup table) and ``range`` (the echo-sounder
-        path, :func:`.range.range_params`).
+        path, :func:`bottomfollow.designer.design.range_observer.range_params`).
 
     Raises
     ------

@@ -754,6 +754,9 @@ class ReferenceController:
                 a = 0.0 if self.r_vertical else self.hist_pitch[idx] + self.r_mount
                 sl = self._slope(self.eta2, rng * math.sin(a) - back)
                 phi = self._answer(a, sl)
+                if self.r_half > 0.0:
+                    sl = self._slope(self.eta2, rng * math.sin(phi) - back)
+                    phi = self._answer(a, sl)
                 d = rng * math.sin(phi) - back
                 zpt = self.hist_depth[idx] + rng * math.cos(phi)
                 h = self._row(d)

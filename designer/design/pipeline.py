@@ -18,6 +18,7 @@ import numpy as np
 from bottomfollow.designer import regulator
 from bottomfollow.designer.config import CollocationMethod, Config
 from bottomfollow.designer.design.gains import GainSet, design_gains
+from bottomfollow.designer.design.range_observer import echo_loop_margins
 from bottomfollow.designer.design.stability import Stability, analyse
 from bottomfollow.designer.instruments import from_config, history_length
 from bottomfollow.designer.model import Model, build_model
@@ -37,6 +38,7 @@ class Design:
     stability: Stability
     residuals: dict[str, Any]
     timing: dict[str, float] = field(default_factory=dict)
+    echo_loop: dict[str, Any] = field(default_factory=dict)
 
     def q_r_osc(self, xi_osc: np.ndarray) -> np.ndarray:
         """``alpha_q - K pi`` over the oscillating coordinates (rad/s); ``eta1 = 0``."""
@@ -89,7 +91,7 @@ class Design:
                 "omega_rad_s": self.model.omega.tolist(),
             },
             "regulator": reg,
-            "stability": st.summary(),
+            "stability": {**st.summary(), "echo_loop": self.echo_loop},
             "timing_s": {k: round(v, 6) for k, v in self.timing.items()},
         }
 
@@ -208,5 +210,6 @@ def run_design(cfg: Config, progress: Progress | None = None) -> Design:
     residuals = stage("residuals", lambda: measure_residuals(cfg, model, table))
     hq = regulator_hessian_q(table, model, gains.K)
     stab = stage("stability", lambda: analyse(cfg, model, gains, hq))
+    echo = stage("echo loop", lambda: echo_loop_margins(cfg, model, gains))
     timing["total"] = time.perf_counter() - t_all
-    return Design(cfg, model, gains, table, stab, residuals, timing)
+    return Design(cfg, model, gains, table, stab, residuals, timing, echo)

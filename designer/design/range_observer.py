@@ -47,9 +47,11 @@ import math
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
 from bottomfollow.designer.config import Config
 from bottomfollow.designer.instruments import from_config, history_length, ping_steps
+from bottomfollow.designer.regulator import linear_regulator
 
 #: Floor of the covariance's diagonal (m^2): keeps it positive in single precision.
 P_MIN = 1.0e-9
@@ -138,3 +140,117 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
 
         "p_min": P_MIN,
     }
+
+
+def steady_gain(cfg: Config, S: np.ndarray, F: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
+    """The steady-state Kalman gain of the echo-sounder path over one ping period, for a
+    vertical echo from level flight at ``h_d`` (``H = F``): the gain ``k`` and the period
+    ``T`` (s); ``k / T`` is the continuous-time gain it acts like."""
+    rp = range_params(cfg, S, dt)
+    n_ping = int(rp["spread"])
+    T = n_ping * dt
+    Phi_T = np.linalg.matrix_power(np.asarray(rp["Phi"]), n_ping)
+    Q_T = np.diag(rp["q_dt"]) * n_ping
+    sigma = rp["sigma0"] + rp["sigma_rel"] * float(cfg.mission.h_d)
+    Fm = np.asarray(F, dtype=float).reshape(1, -1)
+    P = scipy.linalg.solve_discrete_are(Phi_T.T, Fm.T, Q_T, np.array([[sigma * sigma]]))
+    k = (P @ Fm.T / float((Fm @ P @ Fm.T)[0, 0] + sigma * sigma)).ravel()
+    return k, T
+
+
+def pitch_coupling(r: float, phi: float, slope: float) -> float:
+    """``d(innovation) / d(pitch error)`` (m/rad) of an echo placed with a wrong pitch:
+    the point moves by ``-r sin(phi)`` in depth and ``r cos(phi)`` along the track, where
+    the seabed rises by ``slope r cos(phi)``: ``-r (sin phi + slope cos phi)``."""
+    return -r * (math.sin(phi) + slope * math.cos(phi))
+
+
+def tilt_coupling(h: float, a: float, slope: float) -> float:
+    """``d(range) / d(pitch)`` (m/rad) of a pencil beam at ``a`` from the vertical over a
+    plane of ``slope`` at the vertical distance ``h``: ``r = h / (cos a + slope sin a)``.
+    What a controller that takes the range for the vertical altitude feeds back."""
+    den = math.cos(a) + slope * math.sin(a)
+    return -h * (-math.sin(a) + slope * math.cos(a)) / (den * den)
+
+
+def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
+    """Stability of the pitch / range loop (design notes, item 15), linearised.
+
+    The vehicle (``A_p``, ``B_p``), its observer (``L1``), the law (11c) with the
+    linear regulator ``Pi``, ``Gamma`` and a seabed observer, with the autopilot
+    ideal (``q = q_r``), closed through the measurement's dependence on the pitch
+    at operating points over the envelope: pitch ``theta_0`` in ``+/- theta_env``
+    and seabed slope ``s`` in ``+/- tan(theta_env)``:
+
+    * ``range_no_ahrs``: ``bf_step_range`` without an AHRS, the Kalman gain as the
+      continuous gain ``k / T``, the echo placed with ``eta_theta``: innovation
+      ``+ pitch_coupling(r, phi, s) (eta_theta - theta)``;
+    * ``range_ahrs``: the same with an AHRS (no coupling);
+    * ``altitude_as_range``: ``bf_step`` fed the raw range as the vertical altitude
+      (its own ``L2``): seabed channel ``+ tilt_coupling(h_d, theta_0 + mu, s)
+      (theta - theta_0)``, the loop the issue measured on Bering.
+
+    Returns the largest real part of the loop's eigenvalues (1/s) for each, and
+    the operating point where it occurs; negative: stable at every point; for
+    ``altitude_as_range`` also the smallest pitch at which it is unstable over a
+    flat seabed (``flat_critical_pitch_deg``, NaN if none within the envelope).
+    """
+    n = int(model.n_xi)
+    A = np.asarray(model.A_p, dtype=float)
+    B = np.asarray(model.B_p, dtype=float).reshape(3, 1)
+    S = np.asarray(model.S, dtype=float)
+    F = np.asarray(model.F, dtype=float).reshape(1, n)
+    Pi, Gam = linear_regulator(model)
+    K = np.asarray(gains.K, dtype=float).reshape(1, 3)
+    l1 = np.asarray(gains.L1, dtype=float)[:, 0].reshape(3, 1)
+    l2 = np.asarray(gains.L2, dtype=float)[:, 1].reshape(n, 1)
+    dt = float(cfg.sampling.dt_control)
+    k, T = steady_gain(cfg, S, F.ravel(), dt)
+    rp = range_params(cfg, S, dt)
+    h = float(cfg.mission.h_d)
+    mu = float(rp["mount"])
+    lq = np.hstack([K, Gam - K @ Pi])  # q = K eta1 + (Gamma - K Pi) eta2
+
+    def loop(obs: np.ndarray, c_est: float, c_true: float) -> float:
+        # state [x_p, eta1, eta2]; seabed channel y - F eta2 with
+        # y = c_est eta_theta + c_true theta (xi = 0: the loop, not the seabed)
+        m = np.zeros((6 + n, 6 + n))
+        m[0:3, 0:3] = A
+        m[0:3, 3:] = B @ lq
+        m[3:6, 3:6] = A
+        m[3:6, 3:] += B @ lq
+        m[3:6, 0:1] += -l1  # d eta1 = f_p - L1 (z - eta_z), eq. (11a)
+        m[3:6, 3:4] += l1
+        m[6:, 6:] = S - obs @ F
+        m[6:, 5] += (obs * c_est).ravel()
+        m[6:, 2] += (obs * c_true).ravel()
+        return float(np.max(np.linalg.eigvals(m).real))
+
+    env = float(np.radians(cfg.limits.theta_max_deg - cfg.safety.pitch_margin_deg))
+    thetas = np.linspace(-env, env, 9)
+    slopes = np.tan(np.linspace(-env, env, 9))
+    kc = (k / T).reshape(n, 1)
+    out: dict[str, Any] = {"range_ahrs": {"max_re": loop(kc, 0.0, 0.0)}}
+    for key, obs in (("range_no_ahrs", kc), ("altitude_as_range", -l2)):
+        worst, at = -math.inf, (0.0, 0.0)
+        for th in thetas:
+            for s in slopes:
+                if key == "range_no_ahrs":
+                    a = th + mu
+                    r = h / max(math.cos(a) + s * math.sin(a), 0.1)
+                    c = pitch_coupling(r, a, float(s))
+                    v = loop(obs, c, -c)
+                else:
+                    v = loop(obs, 0.0, tilt_coupling(h, th + mu, float(s)))
+                if v > worst:
+                    worst, at = v, (float(np.degrees(th)), float(s))
+        out[key] = {"max_re": worst, "at_pitch_deg": at[0], "at_slope": at[1]}
+    crit = math.nan  # over a flat seabed: the smallest pitch at which it goes unstable
+    for th in np.linspace(0.0, env, 61):
+        if loop(-l2, 0.0, tilt_coupling(h, float(th) + mu, 0.0)) > 0.0:
+            crit = float(np.degrees(th))
+            break
+    out["altitude_as_range"]["flat_critical_pitch_deg"] = crit
+    out["kalman_gain"] = [float(v) for v in k]
+    out["ping_period_s"] = T
+    return out
