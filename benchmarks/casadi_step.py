@@ -104,30 +104,53 @@ def _orbit_table(t: dict[str, Any], a: ca.SX, b: ca.SX) -> tuple[list[ca.SX], ca
 
 
 def _tensor_table(t: dict[str, Any], x: list[ca.SX]) -> tuple[list[ca.SX], ca.SX]:
-    """CHEBYSHEV tensor table: clamp to the box, one basis per axis, contract last axis first.
+    """CHEBYSHEV tensor table: clamp to the box, one even/odd basis per axis, contract last
+    axis first; ``pi_w`` by eq. (10a).
 
     Returns the three values and the "clamped" condition.
     """
     dim = int(t["dim"])
     n = int(t["n_axis"])
+    ne = int(t["n_even"])
     bases = []
+    xc = []
     clamped: Any = None
     for j in range(dim):
         hw = float(t["axis_half_width"][j])
         out_j = ca.fabs(x[j]) > hw
         clamped = out_j if clamped is None else ca.logic_or(clamped, out_j)
         xj = ca.fmin(ca.fmax(x[j], -hw), hw)
-        bases.append(ca.vertcat(*_basis(xj / hw, t["nodes"], t["weights"], float(t["tol"]))))
-    V = np.asarray(t["values"], dtype=float)  # (3, n^dim), last index fastest
+        xc.append(xj)
+        lb = _basis(xj / hw, t["nodes"], t["weights"], float(t["tol"]))
+        b: list[Any] = [0.0] * n
+        for k in range(n // 2):
+            b[k] = lb[k] + lb[n - 1 - k]
+            b[ne + k] = lb[k] - lb[n - 1 - k]
+        if n % 2:
+            b[n // 2] = lb[n // 2]
+        bases.append(ca.vertcat(*b))
+    # the stored coefficients back into a dense (2, n^(dim-1), n) array, zeros included
+    coef = np.asarray(t["values"], dtype=float)  # (2, n_coef)
+    dense = np.zeros((2, len(t["prefix_odd"]), n))
+    pos = 0
+    for q, po in enumerate(t["prefix_odd"]):
+        sel = np.arange(ne) if po else np.arange(ne, n)
+        dense[:, q, sel] = coef[:, pos:pos + sel.size]
+        pos += sel.size
     out = []
-    for c in range(3):
-        buf: Any = ca.DM(V[c].reshape(-1, n))  # rows: leading indices, columns: last axis
+    for c in range(2):
+        buf: Any = ca.DM(dense[c])  # rows: leading indices, columns: last axis
         for ax in range(dim - 1, -1, -1):
             vec = ca.mtimes(buf, bases[ax])  # (m,)
             m = vec.shape[0]
             buf = ca.reshape(vec, n, m // n).T if m > 1 else vec
         out.append(buf)
-    return out, clamped
+    th = out[0]
+    fsx: Any = 0.0
+    for i, om in enumerate(t["omega"]):
+        fsx = fsx + float(om) * xc[2 * i + 1]
+    pw = fsx * ca.cos(th) + float(t["V_d"]) * ca.sin(th)
+    return [pw, th, out[1]], clamped
 
 
 def build_step_function(params: dict[str, Any]) -> ca.Function:

@@ -14,6 +14,7 @@ from bottomfollow.designer.config import CollocationMethod
 from bottomfollow.designer.controller.flags import FLAG_DOCS, FLAGS
 from bottomfollow.designer.controller.observer import fp_jac_source
 from bottomfollow.designer.model import fp_parameters
+from bottomfollow.designer.regulator import parity_coefficients
 
 #: Members of ``struct bf_controller`` in order: name, C type, length (``None``: a
 #: scalar; ``"n_xi"``: 2N + 1) and meaning with units. The template declares the
@@ -90,19 +91,29 @@ def _table_params(table: Any) -> dict[str, Any]:
     n = int(nodes.size)
     dim = 2 * int(table.N)
     V = np.asarray(d["values"], dtype=float)
-    if V.shape != (3,) + (n,) * dim:
-        raise ValueError(f"chebyshev table has shape {V.shape}, expected {(3,) + (n,) * dim}")
+    if V.shape != (2,) + (n,) * dim:
+        raise ValueError(f"chebyshev table has shape {V.shape}, expected {(2,) + (n,) * dim}")
+    coeffs, prefix_odd = parity_coefficients(V, n)
     return {
         "kind": "chebyshev",
         "dim": dim,
         "n_axis": n,
+        "n_even": (n + 1) // 2,
+        "n_odd": n // 2,
         "size": n**dim,
+        "n_coef": int(coeffs.shape[1]),
         "tmp_size": n ** (dim - 1),
         "axis_half_width": _floats(d["axis_half_width"]),
         "nodes": _floats(nodes),
         "weights": _floats(d["weights"]),
         "tol": _hit_tol(nodes),
-        "values": _floats(V.reshape(3, -1)),  # (3, n^dim), C order (last axis fastest)
+        # pi_w = (F S x) cos(pi_theta) + V_d sin(pi_theta), eq. (10a), with
+        # F S x = sum_i omega_i x[2i + 1] (x = xi_osc, 0-based)
+        "omega": _floats(table.omega),
+        "V_d": float(d["V_d"]),
+        "prefix_odd": [int(v) for v in prefix_odd],
+        # [pi_theta, alpha_q] in the even/odd basis, zero half left out
+        "values": _floats(coeffs),  # (2, n_coef)
     }
 
 

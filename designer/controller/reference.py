@@ -127,11 +127,15 @@ class ReferenceTable:
             self.two_pi = float(table["two_pi"])
         elif self.kind == "chebyshev":
             self.n = int(table["n_axis"])
+            self.ne = int(table["n_even"])
             self.hw = [float(v) for v in table["axis_half_width"]]
             self.nodes = [float(v) for v in table["nodes"]]
             self.weights = [float(v) for v in table["weights"]]
             self.tol = float(table["tol"])
-            self.V = np.asarray(table["values"], dtype=float)  # (3, n^dim)
+            self.omega = [float(v) for v in table["omega"]]
+            self.V_d = float(table["V_d"])
+            self.prefix_odd = [int(v) for v in table["prefix_odd"]]
+            self.V = np.asarray(table["values"], dtype=float)  # (2, n_coef), even/odd basis
         else:  # pragma: no cover - controller_params never emits another kind
             raise ValueError(f"unknown table kind {self.kind!r}")
 
@@ -200,7 +204,9 @@ class ReferenceTable:
 
     def _tensor(self, x: list[float]) -> tuple[float, float, float, bool]:
         clamped = False
+        n, ne = self.n, self.ne
         bases = []
+        xs = []
         for j in range(self.dim):
             hw = self.hw[j]
             xj = x[j]
@@ -210,14 +216,42 @@ class ReferenceTable:
             elif xj < -hw:
                 xj = -hw
                 clamped = True
-            bases.append(_basis(xj / hw, self.nodes, self.weights, self.tol))
-        buf = self.V
-        n = self.n
-        for j in range(self.dim - 1, -1, -1):  # contract the last axis first, as in C
-            blk = buf.reshape(3, -1, n) * np.asarray(bases[j])
+            xs.append(xj)
+            lb = _basis(xj / hw, self.nodes, self.weights, self.tol)
+            # even/odd basis: e_k = l_k + l_{n-1-k} (centre alone), o_k = l_k - l_{n-1-k}
+            b = [0.0] * n
+            for k in range(n // 2):
+                b[k] = lb[k] + lb[n - 1 - k]
+                b[ne + k] = lb[k] - lb[n - 1 - k]
+            if n % 2:
+                b[n // 2] = lb[n // 2]
+            bases.append(b)
+        # last axis: for each prefix only the coefficients of the other parity are stored
+        last = bases[self.dim - 1]
+        even_b = np.asarray(last[:ne])
+        odd_b = np.asarray(last[ne:])
+        m = len(self.prefix_odd)
+        buf = np.empty((2, m))
+        pos = 0
+        for q in range(m):
+            if self.prefix_odd[q]:
+                blk, k = even_b, ne
+            else:
+                blk, k = odd_b, n - ne
+            seg = self.V[:, pos:pos + k] * blk
+            buf[:, q] = np.add.accumulate(seg, axis=1)[:, -1]
+            pos += k
+        for j in range(self.dim - 2, -1, -1):  # then the other axes, last first, as in C
+            blk = buf.reshape(2, -1, n) * np.asarray(bases[j])
             buf = np.add.accumulate(blk, axis=2)[:, :, -1]
-        out = buf.reshape(3)
-        return float(out[0]), float(out[1]), float(out[2]), clamped
+        th = float(buf.reshape(2)[0])
+        alpha = float(buf.reshape(2)[1])
+        # eq. (10a): pi_w = (F S x) cos(th) + V_d sin(th), F S x = sum_i omega_i x_{2i+1}
+        fsx = 0.0
+        for i in range(len(self.omega)):
+            fsx = fsx + self.omega[i] * xs[2 * i + 1]
+        pw = fsx * math.cos(th) + self.V_d * math.sin(th)
+        return pw, th, alpha, clamped
 
     def evaluate(self, xs: Any) -> np.ndarray:
         """Values at many points: ``(m, 2N) -> (m, 3)`` (clamping as in C)."""

@@ -209,8 +209,10 @@ class NewtonSolver:
     SMALL = 1500  # unknowns above which the LAPACK Newton is used
 
     def __init__(self, x: ca.SX, p: ca.SX, g: ca.SX, tol: float, stats: dict[str, Any],
-                 max_iter: int = 60) -> None:
+                 max_iter: int = 60, small: int | None = None) -> None:
         self._sym = (x, p, g)
+        if small is not None:
+            self.SMALL = small
         self.tol = tol
         self.stats = stats
         self.fun = ca.Function("g", [x, p], [g])
@@ -457,30 +459,49 @@ def _flow_operator(model: Model, nodes_1d: np.ndarray, d: int) -> tuple[sp.csr_m
     return sp.csr_matrix(L), pts
 
 
-def _reduced_equations(cfg: Config, L: sp.csr_matrix, fsx: np.ndarray) -> tuple[Any, ...]:
-    """Eq. (10) on a grid with ``pi_w`` and ``alpha_q`` eliminated exactly.
+def _reduced_equations(cfg: Config, L: sp.csr_matrix, fsx: np.ndarray,
+                       fs2x: np.ndarray) -> tuple[Any, ...]:
+    """Eq. (10) on a grid of odd mappings, ``pi_w`` and ``alpha_q`` eliminated exactly.
 
-    (10a) gives ``pi_w = cos(th) (F S xi + V_d tan(th))``, (10c) gives
-    ``alpha = L th``; what remains is (10b) at every node, one unknown
-    ``pi_theta`` per node. This is ``D Pi = F_p(Pi)`` of eq. (17) with the
-    algebraic rows solved.
+    The unknowns are ``pi_theta`` at the first half of the nodes (C order);
+    the other half follow from oddness, ``pi(-xi) = -pi(xi)``: the node of
+    flat index ``i`` mirrors to ``n^d - 1 - i`` (and a centre node, for odd
+    ``n``, is 0). (10a) gives ``pi_w = F S xi cos(th) + V_d sin(th)`` at
+    every point, not only at the nodes, so its flow derivative is
+    ``F S^2 xi cos(th) + (V_d cos(th) - F S xi sin(th)) alpha``; (10c) gives
+    ``alpha = L th`` at the nodes. What remains is (10b) at the first half of
+    the nodes (the other half are their mirror images), one unknown per
+    equation. This is ``D Pi = F_p(Pi)`` of eq. (17) with the algebraic rows
+    solved and the odd symmetry used.
     """
     v = cfg.vehicle
     V_d = cfg.mission.V_d
     n = L.shape[0]
-    T = ca.MX.sym("th", n)
+    half = n // 2
+    Th = ca.MX.sym("th", half)
     scale = ca.MX.sym("scale")
+    mirror = -Th[::-1]
+    T = ca.vertcat(Th, ca.DM.zeros(n - 2 * half, 1), mirror)
     Lc = sparse_dm(L)
-    W = ca.cos(T) * (scale * ca.DM(fsx) + V_d * ca.tan(T))
+    fs = scale * ca.DM(fsx)
+    fs2 = scale * ca.DM(fs2x)
+    W = fs * ca.cos(T) + V_d * ca.sin(T)
     A = ca.mtimes(Lc, T)
+    Wt = fs2 * ca.cos(T) + (V_d * ca.cos(T) - fs * ca.sin(T)) * A
     rhs = (v.Z_w / v.m_w * W + v.Z_ww / v.m_w * W * ca.fabs(W)
            + v.m_u / v.m_w * (V_d / ca.cos(T) - W * ca.tan(T)) * A)
-    g = ca.mtimes(Lc, W) - rhs
-    return T, scale, g, W, A
+    g = (Wt - rhs)[:half]
+    return Th, scale, g, T, A
 
 
 def solve_tensor(cfg: Config, model: Model, progress: Any = None) -> RegulatorTable:
     """Tensor-product Chebyshev-Lobatto collocation over ``[-hw, hw]^(2N)``.
+
+    Only ``pi_theta`` and ``alpha_q`` are tabulated; ``pi_w`` is eq. (10a)
+    of the interpolated ``pi_theta`` (see :func:`_reduced_equations`), so
+    (10a) holds everywhere. The mappings are odd, so only half of the nodes
+    carry unknowns, and the table is stored in the even/odd basis of
+    :func:`parity_coefficients` (half the coefficients are zero).
 
     Continuation in amplitude: the box is grown in steps from a quarter of
     its size, each solve warm-started from the previous one. The grid is
@@ -498,16 +519,20 @@ def solve_tensor(cfg: Config, model: Model, progress: Any = None) -> RegulatorTa
     shape_vec = box_shape(cfg.exo.N)
     pts_unit = pts_unit * shape_vec
     # Rescaling the box by c leaves L unchanged (the flow scales by c, the
-    # derivative by 1/c): only F S xi scales, by `scale`.
+    # derivative by 1/c): only F S xi and F S^2 xi scale, by `scale`.
     fsx_unit = _flow_of_output(model, pts_unit)
-    T, scale, g, W, A = _reduced_equations(cfg, L_unit, fsx_unit)
+    fs2x_unit = _flow_of_output(model, pts_unit @ model.S[1:, 1:].T)
+    Th, scale, g, T, A = _reduced_equations(cfg, L_unit, fsx_unit, fs2x_unit)
     stats: dict[str, Any] = {}
-    newton = NewtonSolver(T, scale, g, cfg.collocation.tol, stats)
+    # the Jacobian couples every node to whole grid lines (and, by the odd symmetry, to
+    # their mirror images): from a few hundred unknowns on, dense LAPACK is faster
+    newton = NewtonSolver(Th, scale, g, cfg.collocation.tol, stats, small=400)
     Pi, _ = linear_regulator(model)
+    half = n**d // 2
     # Adaptive continuation in amplitude: the box grows from a quarter of its
     # size; a failed step is halved (down to 1/64 of the box) and retried.
     c, step = 0.25, 0.25
-    x0 = (pts_unit * hw * c) @ Pi[2, 1:]
+    x0 = ((pts_unit * hw * c) @ Pi[2, 1:])[:half]
     sol = None
     steps_done = 0
     while True:
@@ -530,8 +555,8 @@ def solve_tensor(cfg: Config, model: Model, progress: Any = None) -> RegulatorTa
         x0 = sol * c_next / c
         c = c_next
     stats["continuation_steps"] = steps_done
-    f = ca.Function("wa", [T, scale], [W, A])
-    Wv, Av = (np.array(m).ravel() for m in f(sol, hw))
+    f = ca.Function("ta", [Th, scale], [T, A])
+    Tv, Av = (np.array(m).ravel() for m in f(sol, hw))
     stats["time_s"] = time.perf_counter() - t0
     shape = (n,) * d
     data = {
@@ -540,7 +565,9 @@ def solve_tensor(cfg: Config, model: Model, progress: Any = None) -> RegulatorTa
         "nodes": unit,
         "axis_half_width": hw * shape_vec,
         "weights": cheb.lobatto_weights(n),
-        "values": np.stack([Wv.reshape(shape), sol.reshape(shape), Av.reshape(shape)], axis=0),
+        # tabulated: [pi_theta, alpha_q] at the nodes; pi_w is eq. (10a)
+        "values": np.stack([Tv.reshape(shape), Av.reshape(shape)], axis=0),
+        "V_d": float(cfg.mission.V_d),
     }
     return RegulatorTable(cfg.method, cfg.exo.N, hw, model.omega, data, stats)
 
@@ -551,25 +578,90 @@ def box_shape(N: int) -> np.ndarray:
 
 
 def _tensor_eval(table: RegulatorTable, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tensor interpolation of ``pi_theta``, ``alpha_q``; ``pi_w`` by eq. (10a)."""
     d = table.data
     dim = x.shape[1]
-    V = d["values"]
+    V = d["values"]  # (2, n, ..., n): pi_theta, alpha_q
     hws = d["axis_half_width"]
+    V_d = float(d["V_d"])
     bases = []
     for j in range(dim):
         ell, dell = cheb.basis(x[:, j] / hws[j], d["nodes"], d["weights"])
         bases.append((ell, dell / hws[j]))
     S_osc = _osc_S(table)
     flow = x @ S_osc.T
-    vals = np.empty((x.shape[0], 3))
-    dvals = np.zeros((x.shape[0], 3))
     letters = "abcdefgh"[:dim]
     spec = "z" + letters + "," + ",".join("y" + c for c in letters) + "->yz"
-    vals = np.einsum(spec, V, *[b[0] for b in bases])
+    ta = np.einsum(spec, V, *[b[0] for b in bases])
+    dta = np.zeros_like(ta)
     for j in range(dim):
         ops = [b[1] if i == j else b[0] for i, b in enumerate(bases)]
-        dvals += np.einsum(spec, V, *ops) * flow[:, j : j + 1]
+        dta += np.einsum(spec, V, *ops) * flow[:, j : j + 1]
+    th, th_t = ta[:, 0], dta[:, 0]
+    fsx = flow @ _osc_F(table.N)
+    fs2x = (flow @ S_osc.T) @ _osc_F(table.N)
+    pw = fsx * np.cos(th) + V_d * np.sin(th)
+    pw_t = fs2x * np.cos(th) + (V_d * np.cos(th) - fsx * np.sin(th)) * th_t
+    vals = np.stack([pw, th, ta[:, 1]], axis=1)
+    dvals = np.stack([pw_t, th_t, dta[:, 1]], axis=1)
     return vals, dvals
+
+
+def _osc_F(N: int) -> np.ndarray:
+    """``F`` restricted to the oscillating coordinates: ``[1, 0, 1, 0, ...]``."""
+    return np.tile([1.0, 0.0], N)
+
+
+def parity_coefficients(values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """An odd tensor table in the even/odd basis, without its zero half.
+
+    On symmetric nodes (``x_{n-1-k} = -x_k``) the Lagrange basis of one axis
+    is replaced by ``e_k = l_k + l_{n-1-k}`` (``k < ceil(n/2)``; the centre
+    ``l_{n//2}`` alone for odd ``n``), which are even, and
+    ``o_k = l_k - l_{n-1-k}`` (``k < n//2``), which are odd; in this basis
+    index ``j < ceil(n/2)`` is even and the others odd. An odd function has
+    zero coefficients on every product with an even number of odd factors.
+
+    Parameters
+    ----------
+    values : ndarray, shape (c, n, ..., n)
+        Node values of ``c`` odd functions over ``d`` axes.
+    n : int
+        Nodes per axis.
+
+    Returns
+    -------
+    coeffs : ndarray, shape (c, n^d / 2 rounded down)
+        The non-zero coefficients: for each prefix ``(j_1 .. j_{d-1})`` in C
+        order, the last-axis indices of the other parity (odd ones if the
+        prefix has an even number of odd indices, else even ones), increasing.
+    prefix_odd : ndarray of int, shape (n^(d-1),)
+        1 where the prefix has an odd number of odd indices.
+    """
+    V = np.asarray(values, dtype=float)
+    d = V.ndim - 1
+    ne = (n + 1) // 2
+    # l = P b per axis: l_k = (e_k + o_k) / 2, l_{n-1-k} = (e_k - o_k) / 2, l_mid = e_mid
+    P = np.zeros((n, n))
+    for k in range(n // 2):
+        P[k, k] = P[n - 1 - k, k] = 0.5
+        P[k, ne + k] = 0.5
+        P[n - 1 - k, ne + k] = -0.5
+    if n % 2:
+        P[n // 2, n // 2] = 1.0
+    C = V
+    for ax in range(d):
+        C = np.moveaxis(np.tensordot(C, P, axes=([ax + 1], [0])), -1, ax + 1)
+    odd = (np.arange(n) >= ne).astype(int)
+    grids = np.meshgrid(*([odd] * (d - 1)), indexing="ij")
+    prefix_odd = (sum(g for g in grids) % 2).ravel() if d > 1 else np.zeros(1, dtype=int)
+    C2 = C.reshape(C.shape[0], -1, n)
+    rows = []
+    for q, po in enumerate(prefix_odd):
+        sel = np.arange(ne) if po else np.arange(ne, n)
+        rows.append(C2[:, q, sel])
+    coeffs = np.concatenate(rows, axis=1)
+    return coeffs, prefix_odd.astype(int)
 
 
 def _osc_S(table: RegulatorTable) -> np.ndarray:
