@@ -3,7 +3,8 @@
 Runs, in order:
 
 1. design time per stage for N = 1, 2, 3 (:mod:`benchmarks.design_timing`),
-   targets N = 1 < 2 s, N = 2 < 30 s, N = 3 < 5 min;
+   targets N = 1 < 2 s, N = 2 < 15 s, N = 3 < 5 min; the regulator residuals
+   (N = 2: off-grid <= 1e-5);
 2. regulator residual against grid size, with a PNG plot
    (:mod:`benchmarks.design_grid`);
 3. the generated C step for each design: instructions (callgrind) and time
@@ -86,6 +87,13 @@ def design_section(Ns: tuple[int, ...], designs: dict[int, Any]) -> Section:
         sec.add(f"N={N} design total ({row['method']}, {row['n_points']} points; {stages} s)",
                 fmt_s(t["total"]), f"< {design_timing.TARGET_S[N]:g} s",
                 verdict(t["total"] <= design_timing.TARGET_S[N]))
+        res = d.residuals
+        tgt = design_timing.TARGET_RESIDUAL_N2 if N == 2 else None
+        sec.add(f"N={N} regulator residual of eq. (10), at the collocation points / at "
+                f"{res['n_test']} off-grid points",
+                f"{res['collocation']:.1e} / {res['test']:.1e}",
+                f"off-grid <= {tgt:g}" if tgt else "",
+                verdict(res["test"] <= tgt) if tgt else "")
     sec.data = {"rows": rows}
     path = design_timing.write_json(rows)
     sec.notes.append(f"also written: {path}")

@@ -49,6 +49,10 @@ DRIVER = Path(__file__).resolve().parent / "bench_driver.c"
 VERIFY_TOL = 1e-9
 #: Acceptance targets (issue "Benchmarks").
 TARGET_IR = 5000.0
+#: N = 2 targets (issue 13, item 5): instructions per step (gcc double) and the bytes of the
+#: regulator table's static const arrays (``bf_tab*``) in the float build.
+TARGET_IR_N2 = 20000.0
+TARGET_TABLE_BYTES_N2 = 32 * 1024
 REALS = ("double", "float")
 #: CasADi sources above this size (bytes) are built with gcc only.
 CASADI_SMALL_SOURCE = 300_000
@@ -483,6 +487,9 @@ def _rows(sec: Section, label: str, recs: dict[tuple[str, str, str], dict[str, A
                 if impl == "ours" and real == "double" and cc == "gcc" and default:
                     target = f"<= {TARGET_IR:g} instr"
                     status = verdict(r["ir_per_step"] <= TARGET_IR)
+                elif impl == "ours" and real == "double" and cc == "gcc" and label == "N=2":
+                    target = f"<= {TARGET_IR_N2:,.0f} instr"
+                    status = verdict(r["ir_per_step"] <= TARGET_IR_N2)
             parts.append(_fmt_ns(r["ns_per_step"]))
             what = "instructions, time" if "ir_per_step" in r else "time"
             sec.add(f"{label}: {who} ({cc} -O2 {real}): {what} per step (median "
@@ -534,3 +541,11 @@ def _rows(sec: Section, label: str, recs: dict[tuple[str, str, str], dict[str, A
         sec.add(f"{label}: {'bf_controller' if impl == 'ours' else 'CasADi step'} (gcc -O2) "
                 f"sizes: {who}, static const arrays (nm -S), object text/data/bss (size)",
                 "; ".join(cells))
+    tab = {real: sum(v for k, v in r["const_arrays"].items() if k.startswith("bf_tab"))
+           for (impl, cc, real), r in recs.items() if impl == "ours" and cc == "gcc"}
+    if tab:
+        big = label == "N=2" and "float" in tab
+        sec.add(f"{label}: regulator table, static const bf_tab* arrays (gcc)",
+                ", ".join(f"{real} {b:,} B" for real, b in tab.items()),
+                f"<= {TARGET_TABLE_BYTES_N2:,} B (float)" if big else "",
+                verdict(tab["float"] <= TARGET_TABLE_BYTES_N2) if big else "")

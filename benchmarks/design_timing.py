@@ -2,8 +2,9 @@
 
 Run ``python -m benchmarks.design_timing [--quick]``. Prints one table row per
 ``N`` and writes ``benchmarks/results/design_timing.json``. Targets on the
-2-core reference machine: N = 1 under 2 s, N = 2 under 30 s, N = 3 under
-5 minutes (whole design). ``--quick`` runs N = 1 only (for CI).
+2-core reference machine: N = 1 under 2 s, N = 2 under 15 s (issue 13, item 5;
+it was 30 s), N = 3 under 5 minutes (whole design). ``--quick`` runs N = 1 only
+(for CI).
 """
 
 from __future__ import annotations
@@ -19,7 +20,9 @@ from typing import cast
 from bottomfollow.designer.config import Config, Exo, GainMode, default_config
 from bottomfollow.designer.design import Design, run_design
 
-TARGET_S = {1: 2.0, 2: 30.0, 3: 300.0}
+TARGET_S = {1: 2.0, 2: 15.0, 3: 300.0}
+#: Off-grid residual target for N = 2 (issue 13, item 5).
+TARGET_RESIDUAL_N2 = 1e-5
 STAGES = ("model", "gains", "collocation", "residuals", "stability")
 
 

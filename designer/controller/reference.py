@@ -136,6 +136,14 @@ class ReferenceTable:
             self.V_d = float(table["V_d"])
             self.prefix_odd = [int(v) for v in table["prefix_odd"]]
             self.V = np.asarray(table["values"], dtype=float)  # (2, n_coef), even/odd basis
+            # the coefficient runs of the odd and of the even prefixes, gathered once
+            po = np.asarray(self.prefix_odd, dtype=bool)
+            runs = np.where(po, self.ne, self.n - self.ne)
+            pos = np.concatenate([[0], np.cumsum(runs)[:-1]])
+            self.q_odd = np.nonzero(po)[0]
+            self.q_even = np.nonzero(~po)[0]
+            self.V_odd = self.V[:, pos[po][:, None] + np.arange(self.ne)]
+            self.V_even = self.V[:, pos[~po][:, None] + np.arange(self.n - self.ne)]
         else:  # pragma: no cover - controller_params never emits another kind
             raise ValueError(f"unknown table kind {self.kind!r}")
 
@@ -230,17 +238,9 @@ class ReferenceTable:
         last = bases[self.dim - 1]
         even_b = np.asarray(last[:ne])
         odd_b = np.asarray(last[ne:])
-        m = len(self.prefix_odd)
-        buf = np.empty((2, m))
-        pos = 0
-        for q in range(m):
-            if self.prefix_odd[q]:
-                blk, k = even_b, ne
-            else:
-                blk, k = odd_b, n - ne
-            seg = self.V[:, pos:pos + k] * blk
-            buf[:, q] = np.add.accumulate(seg, axis=1)[:, -1]
-            pos += k
+        buf = np.empty((2, len(self.prefix_odd)))
+        buf[:, self.q_odd] = np.add.accumulate(self.V_odd * even_b, axis=2)[:, :, -1]
+        buf[:, self.q_even] = np.add.accumulate(self.V_even * odd_b, axis=2)[:, :, -1]
         for j in range(self.dim - 2, -1, -1):  # then the other axes, last first, as in C
             blk = buf.reshape(2, -1, n) * np.asarray(bases[j])
             buf = np.add.accumulate(blk, axis=2)[:, :, -1]

@@ -198,6 +198,14 @@ def test_points(cfg: Config, table: RegulatorTable, n: int, seed: int) -> np.nda
 # ---------------------------------------------------------------- solvers
 
 
+def _dense(M: ca.DM) -> np.ndarray:
+    """A sparse CasADi ``DM`` as a dense array, through its compressed columns
+    (``DM.full()`` walks every element and is slow for large Jacobians)."""
+    colind, row = M.sparsity().get_ccs()
+    c = sp.csc_matrix((np.asarray(M.nonzeros(), dtype=float), row, colind), shape=M.shape)
+    return np.asarray(c.toarray())
+
+
 class NewtonSolver:
     """Solve ``g(x, p) = 0`` by CasADi's Newton rootfinder, IPOPT as fallback.
 
@@ -263,7 +271,7 @@ class NewtonSolver:
                 self.stats["newton_iterations"] = self.stats.get("newton_iterations", 0) + it - 1
                 self.stats.setdefault("solver", "newton")
                 return x
-            J = np.asarray(ca.DM(self._jac(x, p0)).full())
+            J = _dense(ca.DM(self._jac(x, p0)))
             x = np.asarray(x - np.linalg.solve(J, gv), dtype=float)
             if not np.all(np.isfinite(x)):
                 break
