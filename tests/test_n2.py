@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -125,6 +128,28 @@ def test_c_tensor_table_equals_reference_bitwise(small_n2: Design, tmp_path) -> 
             assert worst <= 1e-4, worst
         # the run really used the table (exo-state well inside it), not only the fallback
         assert inside >= steps // 4, inside
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_tensor_table_builds_for_cortex_m4f(small_n2: Design, real: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The N = 2 controller for a Cortex-M4F under the strict flags; in float it
+    uses only the single-precision FPU (sinf/cosf, no __aeabi_d* helpers)."""
+    cc, nm = shutil.which("arm-none-eabi-gcc"), shutil.which("arm-none-eabi-nm")
+    if cc is None or nm is None:
+        pytest.skip("arm-none-eabi-gcc not installed")
+    src = ch.write_sources(render_params(controller_params(small_n2)), tmp_path / "src")
+    obj = tmp_path / "bf_controller.o"
+    flags = ["-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-mthumb",
+             *ch.STRICT_FLAGS, "-O2"] + (["-DBF_REAL_FLOAT"] if real == "float" else [])
+    proc = subprocess.run([cc, *flags, "-c", str(src / "bf_controller.c"), "-o", str(obj)],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0 and not proc.stderr.strip(), proc.stderr
+    undefined = set(re.findall(r"\s+U (\w+)", subprocess.run(
+        [nm, str(obj)], capture_output=True, text=True, check=True).stdout))
+    soft_double = {u for u in undefined if u.startswith("__aeabi_d")}
+    assert undefined - soft_double <= ch.LIBM
+    if real == "float":
+        assert not soft_double, soft_double
 
 
 @pytest.mark.slow
