@@ -262,7 +262,8 @@ def test_compiles_warning_free_and_links_only_libm(cc: str, which: str, tmp_path
     path = ch.compiler(cc)
     if path is None:
         pytest.skip(f"{cc} not installed (CI installs it: apt-get install -y {cc})")
-    api = {"bf_init", "bf_step", "bf_init_range", "bf_step_range", "bf_get_state", "bf_seabed_estimate", "bf_version"}
+    api = {"bf_init", "bf_step", "bf_init_range", "bf_step_range", "bf_get_state",
+           "bf_seabed_estimate", "bf_version"}
     design: Design = request.getfixturevalue(which)
     src = ch.write_sources(render_controller(design), tmp_path / design.cfg.name)
     for real in REALS:
