@@ -64,8 +64,8 @@ def test_cortex_m4f_build(real: str, tmp_path: Path) -> None:
     assert proc.returncode == 0 and not proc.stderr.strip(), proc.stderr
     undefined = set(re.findall(r"\s+U (\w+)", subprocess.run(
         [nm, str(obj)], capture_output=True, text=True, check=True).stdout))
-    # only libm, and in float no software double-precision helpers (__aeabi_d*)
-    soft_double = {s for s in undefined if s.startswith("__aeabi_d")}
+    # only libm, and in float no software double-precision helpers (__aeabi_d*, *2d)
+    soft_double = {s for s in undefined if s.startswith("__aeabi_d") or s.endswith("2d")}
     libm = undefined - soft_double
     assert libm <= ch.LIBM, libm - ch.LIBM
     if real == "float":

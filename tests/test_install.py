@@ -65,10 +65,16 @@ def test_commands_from_an_empty_folder(installed: Path, tmp_path: Path) -> None:
         r = _run(installed, work, *args)
         assert r.returncode == 0, r.stderr
         assert (work / args[-1] / "bf_controller.c").is_file()
+    # the default sensor is a real echo sounder (imagenex852); ideal is the paper's
     r = _run(installed, work, "simulate", "real_seabed", "--seabed", "bering", "--json")
     assert r.returncode == 0, r.stderr
     m = json.loads(r.stdout)
-    assert m["converged"] and m["e_ss_inf"] < 0.05, m["e_ss_inf"]
+    assert m["sensor"] == "imagenex852" and m["altitude_min"] > 1.0
+    assert m["converged"] and m["e_ss_inf"] < 0.08, m["e_ss_inf"]
+    r = _run(installed, work, "simulate", "real_seabed", "--seabed", "bering", "--json",
+             "--sensor", "ideal")
+    m = json.loads(r.stdout)
+    assert m["sensor"] == "ideal" and m["converged"] and m["e_ss_inf"] < 0.05, m["e_ss_inf"]
     r = _run(installed, work, "simulate", "--seabed", "portsmouth", "--json", "--t-final", "200")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["seabed"] == "portsmouth"

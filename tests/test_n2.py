@@ -106,7 +106,7 @@ def test_c_tensor_table_equals_reference_bitwise(small_n2: Design, tmp_path) -> 
     depth = 30.0 + 2.0 * np.sin(2 * np.pi * x / 37.0)
     for real in ("double", "float"):
         lib = ch.build_shared(src, gcc, tmp_path / real, real)
-        c = ch.CController(lib, real, 3 + 2 * 2 + 1)
+        c = ch.CController(lib, real, params)
         ref = ReferenceController(params)
         cast = float if real == "double" else (lambda v: float(np.float32(v)))
         c.init(cast(depth[0]), cast(seabed[0] - depth[0]))
@@ -146,7 +146,7 @@ def test_tensor_table_builds_for_cortex_m4f(small_n2: Design, real: str, tmp_pat
     assert proc.returncode == 0 and not proc.stderr.strip(), proc.stderr
     undefined = set(re.findall(r"\s+U (\w+)", subprocess.run(
         [nm, str(obj)], capture_output=True, text=True, check=True).stdout))
-    soft_double = {u for u in undefined if u.startswith("__aeabi_d")}
+    soft_double = {u for u in undefined if u.startswith("__aeabi_d") or u.endswith("2d")}
     assert undefined - soft_double <= ch.LIBM
     if real == "float":
         assert not soft_double, soft_double

@@ -43,6 +43,9 @@ def lib() -> Any:
 
 
 def _sensors(**echo: Any) -> sns.Sensors:
+    """An echo sounder; a pencil beam (the axis ray alone) unless a beam width is given."""
+    if "beam_deg" not in echo:
+        echo.setdefault("n_rays", 1)
     return sns.Sensors("test", sns.EchoSounder(**echo))
 
 
@@ -81,7 +84,7 @@ def test_presets_agree_with_the_config_and_validate() -> None:
     ("beam_deg", 90.0), ("beam_deg", -1.0), ("mount_deg", 46.0), ("mount_deg", -50.0),
     ("rate_hz", -5.0), ("rate_hz", 0.0), ("processing_delay_s", -0.1), ("noise_m", -0.01),
     ("noise_rel", -0.1), ("dropout_prob", 1.5), ("min_range_m", -1.0),
-    ("sound_speed_mps", 0.0), ("n_rays", 1),
+    ("sound_speed_mps", 0.0), ("n_rays", 0), ("beam_deg", 0.0),
 ])
 def test_bad_sounder_fields_name_the_field(field: str, value: Any) -> None:
     with pytest.raises(ConfigError, match=f"sensor.{field}"):
@@ -337,7 +340,7 @@ def test_sensor_section_is_stored(tmp_path: Path) -> None:
     assert cfg.sensor.preset == "psa916" and cfg.to_dict()["sensor"]["noise_m"] == 0.05
     s = sns.from_config(cfg)
     assert s.echo.beam_deg == 14.0 and s.echo.noise_m == 0.05 and s.echo.n_rays == 9
-    assert default_config().sensor.preset == "ideal"
+    assert default_config().sensor.preset == "imagenex852"  # the default: a real instrument
 
 
 @needs_cc

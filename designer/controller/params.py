@@ -18,7 +18,7 @@ from bottomfollow.designer.model import fp_parameters
 from bottomfollow.designer.regulator import parity_coefficients
 
 #: Members of ``struct bf_controller`` in order: name, C type, length (``None``: a
-#: scalar; ``"n_xi"``: 2N + 1; ``"n_xi2"``: (2N + 1)^2; ``"hist"``: ``BF_HIST``) and
+#: scalar; ``"n_xi"``: 2N + 1; ``"n_xi2"``: (2N + 1)^2; ``"hist2"``: ``2 BF_HIST``) and
 #: meaning with units. The template declares the
 #: struct from this list, :class:`..reference.ReferenceController` snapshots the same
 #: names, and the tests' ctypes mirror of the struct is built from it.
@@ -38,24 +38,23 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
      "1 while the outage behaviour (climb, hold depth) is on"),
     ("P", "bf_real", "n_xi2",
      "bf_step_range: covariance of the exo-state estimate, row-major (m^2)"),
-    ("hist_depth", "bf_real", "hist",
-     "bf_step_range: depth - z_ref of the last BF_HIST periods (m), newest at hist_head"),
-    ("hist_pitch", "bf_real", "hist", "bf_step_range: the pitch used in those periods (rad)"),
-    ("hist_head", "uint32_t", None, "bf_step_range: index of the newest history entry"),
+    ("hist", "bf_real", "hist2",
+     "bf_step_range: [depth - z_ref (m), pitch used (rad)] of the last BF_HIST periods"),
+    ("hist_head", "uint32_t", None, "bf_step_range: index of the newest history pair"),
     ("corr", "bf_real", "n_xi",
      "bf_step_range: Kalman correction still to apply, spread over a ping period (m)"),
     ("corr_left", "uint32_t", None, "bf_step_range: control periods left to spread corr over"),
 )
 
 #: C dimension of each symbolic length of :data:`STATE_MEMBERS`.
-_DIM_MACRO = {"n_xi": "BF_N_XI", "n_xi2": "BF_N_XI * BF_N_XI", "hist": "BF_HIST"}
+_DIM_MACRO = {"n_xi": "BF_N_XI", "n_xi2": "BF_N_XI * BF_N_XI", "hist2": "2 * BF_HIST"}
 
 
 def member_length(n: int | str | None, n_xi: int, hist: int) -> int:
     """Number of elements of a :data:`STATE_MEMBERS` entry of length ``n`` (1 for a scalar)."""
     if n is None:
         return 1
-    return {"n_xi": n_xi, "n_xi2": n_xi * n_xi, "hist": hist}.get(str(n), None) or int(n)
+    return {"n_xi": n_xi, "n_xi2": n_xi * n_xi, "hist2": 2 * hist}.get(str(n), None) or int(n)
 
 #: Schema version of :func:`controller_params`.
 PARAMS_SCHEMA = 2

@@ -353,8 +353,7 @@ class ReferenceController:
         self.sigma_pitch = float(r["sigma_pitch"])
 
         self.P = [0.0] * (self.n_xi * self.n_xi)
-        self.hist_depth = [0.0] * self.hist
-        self.hist_pitch = [0.0] * self.hist
+        self.hist_buf = [0.0] * (2 * self.hist)
         self.hist_head = 0
         self.eta1 = [0.0, 0.0, 0.0]
         self.eta2 = [0.0] * self.n_xi
@@ -415,8 +414,7 @@ class ReferenceController:
             "reject_count": self.reject_count,
             "outage_active": self.outage_active,
             "P": list(self.P),
-            "hist_depth": list(self.hist_depth),
-            "hist_pitch": list(self.hist_pitch),
+            "hist": list(self.hist_buf),
             "hist_head": self.hist_head,
             "corr": list(self.corr),
             "corr_left": self.corr_left,
@@ -439,12 +437,11 @@ class ReferenceController:
         self.reject_count = int(snap["reject_count"])
         self.outage_active = int(snap["outage_active"])
         self.P = [float(v) for v in snap["P"]]
-        self.hist_depth = [float(v) for v in snap["hist_depth"]]
-        self.hist_pitch = [float(v) for v in snap["hist_pitch"]]
+        self.hist_buf = [float(v) for v in snap["hist"]]
         self.hist_head = int(snap["hist_head"])
         self.corr = [float(v) for v in snap["corr"]]
         self.corr_left = int(snap["corr_left"])
-        if len(self.P) != self.n_xi * self.n_xi or len(self.hist_depth) != self.hist:
+        if len(self.P) != self.n_xi * self.n_xi or len(self.hist_buf) != 2 * self.hist:
             raise ValueError("snapshot has the wrong covariance or history dimensions")
 
     def _depth_ok(self, depth: float) -> bool:
@@ -462,8 +459,7 @@ class ReferenceController:
         self.outage_active = 0
         self.z_hold = self.eta1[0]
         self._p_reset()
-        self.hist_depth = [self.eta1[0] - self.h_d] * self.hist
-        self.hist_pitch = [0.0] * self.hist
+        self.hist_buf = [self.eta1[0] - self.h_d, 0.0] * self.hist
         self.hist_head = 0
 
     def init(self, depth: float, altitude: float) -> None:
@@ -653,18 +649,21 @@ class ReferenceController:
         Phi, P = self.Phi, self.P
         x = [0.0] * n
         y = [0.0] * n
+        pending = self.corr_left > 0
         for i in range(n):
             acc = 0.0
             acd = 0.0
             for j in range(n):
                 acc = acc + Phi[i][j] * self.eta2[j]
-                acd = acd + Phi[i][j] * self.corr[j]
+                if pending:
+                    acd = acd + Phi[i][j] * self.corr[j]
             x[i] = acc
             y[i] = acd
         t = [[0.0] * n for _ in range(n)]
         for i in range(n):
             self.eta2[i] = x[i]
-            self.corr[i] = y[i]
+            if pending:
+                self.corr[i] = y[i]
             for j in range(n):
                 acc = 0.0
                 for k in range(n):
@@ -687,7 +686,7 @@ class ReferenceController:
         k = [0.0] * n
         for i in range(n):
             k[i] = ph[i] / s
-            self.corr[i] = self.corr[i] + k[i] * nu
+            self.corr[i] = (self.corr[i] if self.corr_left > 0 else 0.0) + k[i] * nu
         self.corr_left = self.spread
         for i in range(n):
             for j in range(i, n):
@@ -703,8 +702,7 @@ class ReferenceController:
         self.P = [0.0] * (n * n)
         for i in range(n):
             self.P[i * n + i] = self.p0[i]
-        self.corr = [0.0] * n
-        self.corr_left = 0
+        self.corr_left = 0  # corr is read only while corr_left > 0
 
     def _spread(self) -> None:
         """One period's share of the pending correction (``bf_spread``)."""
@@ -736,7 +734,7 @@ class ReferenceController:
         th = pitch if self._pitch_ok(pitch) else 0.0
         a = 0.0 if self.r_vertical else th + self.r_mount
         self.init(depth, rng * math.cos(self._answer(a, 0.0)) if self._range_ok(rng) else -1.0)
-        self.hist_pitch = [th] * self.hist
+        self.hist_buf[1::2] = [th] * self.hist
 
     def step_range(self, depth: float, rng: float, fresh: int | bool, pitch: float
                    ) -> tuple[float, float, int]:
@@ -767,8 +765,8 @@ class ReferenceController:
         if head >= self.hist:
             head = 0
         self.hist_head = head
-        self.hist_depth[head] = depth_used
-        self.hist_pitch[head] = pitch if self._pitch_ok(pitch) else self.eta1[2]
+        self.hist_buf[2 * head] = depth_used
+        self.hist_buf[2 * head + 1] = pitch if self._pitch_ok(pitch) else self.eta1[2]
         if not reinit:
             self._kf_predict()
             self._spread()
@@ -785,18 +783,19 @@ class ReferenceController:
                         k = k + 1
                 idx = (head + self.hist - k) % self.hist
                 back = self.V_d * (self.dt * float(k))
-                a = 0.0 if self.r_vertical else self.hist_pitch[idx] + self.r_mount
+                a = 0.0 if self.r_vertical else self.hist_buf[2 * idx + 1] + self.r_mount
                 sl = self._slope(self.eta2, rng * math.sin(a) - back)
                 phi = self._answer(a, sl)
                 if self.r_half > 0.0:
                     sl = self._slope(self.eta2, rng * math.sin(phi) - back)
                     phi = self._answer(a, sl)
                 d = rng * math.sin(phi) - back
-                zpt = self.hist_depth[idx] + rng * math.cos(phi)
+                zpt = self.hist_buf[2 * idx] + rng * math.cos(phi)
                 h = self._row(d)
                 nu = zpt
                 for i in range(n):
-                    nu = nu - h[i] * (self.eta2[i] + self.corr[i])
+                    nu = nu - h[i] * (self.eta2[i] + self.corr[i] if self.corr_left > 0
+                                      else self.eta2[i])
                 sig = self.sigma0 + self.sigma_rel * rng
                 gp = rng * (abs(math.sin(phi)) + abs(sl) * math.cos(phi)) * self.sigma_pitch
                 s = sig * sig + gp * gp
@@ -833,7 +832,7 @@ class ReferenceController:
             self._age()
         flags |= self._outage()
         if not reinit and not (self._bounded(self.eta2) and self._bounded(self.P)
-                               and self._bounded(self.corr)):
+                               and (self.corr_left == 0 or self._bounded(self.corr))):
             reinit = True
         return self._back(flags, reinit, True)
 
@@ -851,7 +850,8 @@ class ReferenceController:
             self.eta2[0] = self.eta2[0] - applied
             self.z_s_hold = self.z_s_hold - applied
             self.z_hold = self.z_hold - applied
-            self.hist_depth = [v - applied for v in self.hist_depth]
+            for i in range(self.hist):
+                self.hist_buf[2 * i] = self.hist_buf[2 * i] - applied
         zf = self.z_s_hold
         if kf:
             n = self.n_xi
