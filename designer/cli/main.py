@@ -18,6 +18,7 @@ from typing import Any
 from bottomfollow import __version__
 from bottomfollow.designer.cli import paper as paper_cmd
 from bottomfollow.designer.cli import sim as sim_cmd
+from bottomfollow.designer.cli import tune as tune_cmd
 from bottomfollow.designer.cli.output import OutputDirError, check_output_dir, write_output_dir
 from bottomfollow.designer.cli.progress import progress_lines
 from bottomfollow.designer.config import CollocationMethod, Config, ConfigError, load_config
@@ -92,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("-v", "--verbose", action="store_true", help="every progress message on "
                    "stderr (default: on a terminal; otherwise one line per stage)")
     d.set_defaults(func=cmd_design)
-    for mod in (sim_cmd, paper_cmd):
+    for mod in (sim_cmd, paper_cmd, tune_cmd):
         mod.register(sub)
     return p
 

@@ -1,0 +1,140 @@
+"""``bottomfollow tune SURVEY [--out DIR] [--dask ADDRESS]`` (``docs/interfaces.md``).
+
+:func:`register` adds the subcommand to the lead's parser (:mod:`designer.cli`); the
+handler checks ``--out`` before any work, runs :func:`bottomfollow.designer.tune.tune`,
+writes ``config.toml``, ``tune.json``, ``report.md`` and the PNGs with
+:func:`~bottomfollow.designer.cli.output.write_output_dir` and returns 0. Bad input
+raises ``ConfigError``/``SeabedError`` (exit 2, one line).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import time
+from pathlib import Path
+from typing import Any
+
+from bottomfollow.designer.cli.output import check_output_dir, write_output_dir
+from bottomfollow.designer.cli.progress import progress_lines
+from bottomfollow.designer.config import ConfigError, load_config
+from bottomfollow.designer.sim import sensors
+from bottomfollow.designer.tune import DEFAULT_SENSOR, Criterion, TuneOptions
+
+#: The base configuration when ``--config`` is not given.
+DEFAULT_BASE = "real_seabed"
+
+
+def register(subparsers: Any) -> None:
+    """Add ``tune`` to the ``bottomfollow`` subparsers."""
+    d = TuneOptions()
+    p = subparsers.add_parser(
+        "tune", help="design for a surveyed area: pick T_x, N and the box by simulation",
+        description="Read a survey grid (BAG, GeoTIFF or a folder of tiles, XYZ/CSV, npz), "
+        "draw random straight cuts through its covered cells, propose exo-systems from the "
+        "training cuts' spectrum, fly every candidate design over the training cuts (disturbed "
+        "scenario, a real echo sounder), choose by the criterion, and report the chosen design "
+        "on held-out cuts against the simple and pid baselines.")
+    p.add_argument("survey", metavar="SURVEY", help="survey file or folder of GeoTIFF tiles")
+    p.add_argument("--out", default="build/tune", help="output folder (default build/tune)")
+    p.add_argument("--force", action="store_true", help="write into a folder that holds files "
+                   "bottomfollow did not write (same-named files are overwritten)")
+    p.add_argument("--config", default=DEFAULT_BASE, metavar="BASE",
+                   help=f"base configuration: everything but [exo] and the box (default "
+                   f"{DEFAULT_BASE})")
+    p.add_argument("--sensor", default=None, metavar="NAME",
+                   help="echo sounder of the runs: " + ", ".join(sensors.PRESETS)
+                   + f" (default: the base's [sensor] preset if not ideal, else {DEFAULT_SENSOR})")
+    p.add_argument("--train-cuts", type=int, default=d.train_cuts, metavar="N",
+                   help=f"training cuts (default {d.train_cuts})")
+    p.add_argument("--test-cuts", type=int, default=d.test_cuts, metavar="N",
+                   help=f"held-out cuts (default {d.test_cuts})")
+    p.add_argument("--t-final", type=float, default=d.t_final, metavar="S",
+                   help=f"duration of every run (s, default {d.t_final:g}; metrics on the last "
+                   "75 %%)")
+    p.add_argument("--cut-length", type=float, default=None, metavar="M",
+                   help="length of every cut (m; default: 1.05 V_d t_final, rounded up)")
+    p.add_argument("--seed", type=int, default=d.seed, help=f"seed of the cuts and the noise "
+                   f"(default {d.seed})")
+    p.add_argument("--max-candidates", type=int, default=d.max_candidates, metavar="N",
+                   help=f"candidates from the survey analysis, besides the base (default "
+                   f"{d.max_candidates})")
+    p.add_argument("--criterion", default=d.criterion.value,
+                   choices=[c.value for c in Criterion],
+                   help="statistic of e_ss_inf over the training cuts that ranks the "
+                   f"candidates (default {d.criterion.value})")
+    p.add_argument("--pitch-budget-deg", type=float, default=None, metavar="DEG",
+                   help="largest pitch of a feasible candidate (deg; default: the base's "
+                   "limits.theta_max_deg)")
+    p.add_argument("--nominal", action="store_true",
+                   help="fly the nominal scenario instead of the disturbed one")
+    p.add_argument("--workers", type=int, default=None, metavar="W",
+                   help="local worker processes (default: all cores)")
+    p.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="fly the runs on the dask.distributed scheduler at ADDRESS (e.g. "
+                   "tcp://127.0.0.1:8786; same results as locally)")
+    p.add_argument("-v", "--verbose", action="store_true", help="every progress message on "
+                   "stderr (default: on a terminal; otherwise one line per stage)")
+    p.set_defaults(func=cmd_tune)
+
+
+def _options(args: argparse.Namespace) -> TuneOptions:
+    try:
+        criterion = Criterion(args.criterion)
+    except ValueError:
+        raise ConfigError("--criterion", f"unknown criterion {args.criterion!r}; choose one "
+                          "of " + ", ".join(c.value for c in Criterion)) from None
+    o = TuneOptions(train_cuts=args.train_cuts, test_cuts=args.test_cuts,
+                    cut_length_m=args.cut_length, t_final=args.t_final, seed=args.seed,
+                    max_candidates=args.max_candidates, criterion=criterion,
+                    pitch_budget_deg=args.pitch_budget_deg, sensor=args.sensor,
+                    disturbed=not args.nominal, workers=args.workers, dask=args.dask)
+    o.validate()
+    return o
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command as recorded in the files: every option that changes the result, none
+    that does not (``--out``, ``--force``, ``-v``, ``--workers``, ``--dask``)."""
+    parts = ["bottomfollow", "tune", str(args.survey), "--config", str(args.config)]
+    if args.sensor is not None:
+        parts += ["--sensor", str(args.sensor)]
+    parts += ["--train-cuts", str(args.train_cuts), "--test-cuts", str(args.test_cuts),
+              "--t-final", f"{args.t_final:g}"]
+    if args.cut_length is not None:
+        parts += ["--cut-length", f"{args.cut_length:g}"]
+    parts += ["--seed", str(args.seed), "--max-candidates", str(args.max_candidates),
+              "--criterion", str(args.criterion)]
+    if args.pitch_budget_deg is not None:
+        parts += ["--pitch-budget-deg", f"{args.pitch_budget_deg:g}"]
+    if args.nominal:
+        parts.append("--nominal")
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """``bottomfollow tune SURVEY [--out DIR] ...``."""
+    from bottomfollow.designer.report.tune import count_wins, tune_files
+    from bottomfollow.designer.tune import tune
+
+    base = load_config(args.config)
+    options = _options(args)
+    check_output_dir(args.out, force=args.force)
+    say = progress_lines(bool(args.verbose))
+    t0 = time.perf_counter()
+    result = tune(args.survey, base, options, base_source=str(args.config), progress=say)
+    command = command_line(args)
+    say("writing the report ...")
+    files = tune_files(result, command)
+    out = Path(args.out)
+    write_output_dir(out, files, command="tune", force=args.force)
+    c = result.chosen
+    wins = count_wins(result.test_runs)
+    print(f"bottomfollow tune '{args.survey}': chose {c.label}, N = {c.N}, T_x = {c.T_x:.4g} m, "
+          f"box {c.half_width:.3g} m ({options.criterion.value} e_ss_inf {c.score:.3g} m on "
+          f"{options.train_cuts} training cuts{'' if c.feasible else ', NOT feasible'})")
+    print(f"  held-out: beats both baselines on {wins['both']} of {wins['n']} cuts (simple "
+          f"{wins['simple']}, pid {wins['pid']}); sensor {result.sensor}"
+          + (f", dask {options.dask}" if options.dask else ""))
+    print(f"  wrote {out}/ ({', '.join(sorted(files))}) in {time.perf_counter() - t0:.1f} s")
+    return 0
