@@ -20,10 +20,12 @@ Rules (each is recorded in ``tune.json``):
   t_final]``, each run starting at the target depth ``z_s(0) - h_d`` (the capture is not
   what is tuned). Cut ``i`` has its own noise seed (``SeedSequence(seed)``), the same for
   every controller flown over it (common random numbers).
-* The candidates are the survey analysis' ranked proposals and, first, the base
-  configuration itself (label ``base``), so the tuned design is compared with the design
-  one would otherwise use. When ``N`` differs from the base's, ``gains.L2_poles`` is
-  extended with the spacing of its first two poles (``2N + 1`` poles); a base without
+* The candidates are the survey analysis' ranked proposals, each with every seabed
+  observer of ``observer_scales`` (the base's ``gains.L2_poles`` times the factor; labels
+  ``c1``, ``c1-x0.5``, ...), and, first, the base configuration itself (label ``base``),
+  so the tuned design is compared with the design one would otherwise use. When ``N``
+  differs from the base's, ``gains.L2_poles`` is extended with the spacing of its first
+  two poles (``2N + 1`` poles); a base without
   ``L2_poles`` (Table 2's ``L2`` is for ``N = 1``) cannot change ``N`` and such a
   candidate is reported as not designed.
 * Criterion: a statistic of ``e_ss_inf`` over the training cuts (:class:`Criterion`,
@@ -51,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer.config import Config, ConfigError, from_dict
+from bottomfollow.designer.config import Config, ConfigError, GainMode, from_dict
 from bottomfollow.designer.seabed import Grid, Seabed, SeabedError
 from bottomfollow.designer.seabed.analysis import (
     Candidate,
@@ -142,6 +144,11 @@ class TuneOptions:
         Candidates taken from the survey analysis (>= 1), besides the base design.
     max_harmonics : int
         Largest ``N`` proposed (1 to 3).
+    observer_scales : tuple of float
+        Seabed observers tried with every analysis candidate: the base's
+        ``gains.L2_poles`` (extended to ``2N + 1``) times each factor (1: as the base;
+        0.5: half as fast, which passes less altimeter noise and can be placed with more
+        harmonics).
     criterion : Criterion
         Ranking statistic of ``e_ss_inf`` over the training cuts.
     pitch_budget_deg : float or None
@@ -167,6 +174,7 @@ class TuneOptions:
     seed: int = 1
     max_candidates: int = 4
     max_harmonics: int = 3
+    observer_scales: tuple[float, ...] = (1.0, 0.5)
     criterion: Criterion = Criterion.P95
     pitch_budget_deg: float | None = None
     min_altitude_m: float = MIN_ALTITUDE_M
@@ -184,6 +192,12 @@ class TuneOptions:
         if self.max_harmonics > 3:
             raise ConfigError("--max-harmonics", f"at most 3 are supported, got "
                               f"{self.max_harmonics}")
+        sc = self.observer_scales
+        if (not isinstance(sc, tuple) or not sc or len(set(sc)) != len(sc)
+                or not all(isinstance(v, int | float) and not isinstance(v, bool)
+                           and math.isfinite(v) and 0.0 < v <= 10.0 for v in sc)):
+            raise ConfigError("--observer-scales", f"must be distinct numbers in (0, 10], got "
+                              f"{sc!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError("--seed", f"must be an integer >= 0, got {self.seed!r}")
         _finite_positive("--t-final", self.t_final)
@@ -414,35 +428,39 @@ def _poles_for(base: Config, n: int) -> tuple[float, ...] | None:
     return tuple(poles[0] + k * step for k in range(2 * n + 1))
 
 
-def candidate_toml(base: Config, cand: Candidate, name: str) -> str:
-    """The TOML of ``base`` with the candidate's ``[exo]`` and collocation box.
+def candidate_toml(base: Config, cand: Candidate, name: str, *,
+                   observer_scale: float = 1.0) -> str:
+    """The TOML of ``base`` with the candidate's ``[exo]``, collocation box and observer.
 
     ``exo.N``, ``exo.T_x``, ``exo.amplitude`` and ``collocation.half_width`` are the
     candidate's; the collocation method and grid are left to their defaults for ``N``
     (``method`` and ``n_points`` dropped) unless ``N`` equals the base's; ``L2_poles``
-    follow :func:`_poles_for`.
+    follow :func:`_poles_for`, multiplied by ``observer_scale`` (0.5: a seabed observer
+    half as fast).
 
     Raises
     ------
     ConfigError
-        If the candidate changes ``N`` but the base has no ``gains.L2_poles`` and gives
-        its gains (``mode = "given"``): Table 2's ``L2`` is for the base's ``N`` only.
+        If the candidate changes ``N`` or ``observer_scale`` is not 1 but the base has no
+        ``gains.L2_poles`` and gives its gains (``mode = "given"``): Table 2's ``L2`` is
+        for the base's ``N`` only, and only placed poles can be scaled.
     """
     d = base.to_dict()
     n = int(cand.N)
+    if observer_scale != 1.0 and base.gains.L2_poles is None:
+        raise ConfigError("gains.L2_poles", "the base gives no seabed observer poles to scale "
+                          f"(observer scale {observer_scale:g})")
+    if base.gains.L2_poles is not None:
+        d["gains"]["L2_poles"] = [observer_scale * p for p in _poles_for(base, n) or ()]
     d["exo"].update(N=n, T_x=float(cand.T_x), amplitude=float(cand.amplitude))
     d["collocation"]["half_width"] = float(cand.half_width)
     if n != base.exo.N:
         d["collocation"].pop("method")
         d["collocation"].pop("n_points")
-        poles = _poles_for(base, n)
-        if poles is None:
-            if base.gains.mode.value == "given":
-                raise ConfigError("gains.L2_poles", f"the base gives L2 for N = {base.exo.N}; "
-                                  f"a candidate with N = {n} needs gains.L2_poles or "
-                                  "gains.mode = 'lqr' in the base configuration")
-        else:
-            d["gains"]["L2_poles"] = list(poles)
+        if base.gains.L2_poles is None and base.gains.mode is GainMode.GIVEN:
+            raise ConfigError("gains.L2_poles", f"the base gives L2 for N = {base.exo.N}; "
+                              f"a candidate with N = {n} needs gains.L2_poles or "
+                              "gains.mode = 'lqr' in the base configuration")
         d["gains"].pop("L2")
     data: dict[str, Any] = {sec: {k: v for k, v in vals.items() if v is not None}
                             for sec, vals in d.items() if isinstance(vals, dict)}
@@ -646,14 +664,18 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
     entries.append(("base", base.exo.N, base.exo.T_x, base.exo.amplitude, base.half_width, {},
                     base_text, None))
     for k, c in enumerate(proposed, start=1):
-        info = {"rank": k, "anchor": c.anchor, "coverage": c.coverage, "score": c.score,
-                "box_slope_deg": c.box_slope_deg, "within_envelope": c.within_envelope,
-                "harmonic_amplitudes": list(c.harmonic_amplitudes)}
-        try:
-            text, err = candidate_toml(base, c, f"{base.name}_tuned"), None
-        except ConfigError as exc:
-            text, err = "", str(exc)
-        entries.append((f"c{k}", c.N, c.T_x, c.amplitude, c.half_width, info, text, err))
+        for scale in o.observer_scales:
+            info = {"rank": k, "anchor": c.anchor, "coverage": c.coverage, "score": c.score,
+                    "box_slope_deg": c.box_slope_deg, "within_envelope": c.within_envelope,
+                    "harmonic_amplitudes": list(c.harmonic_amplitudes),
+                    "observer_scale": scale}
+            try:
+                text, err = candidate_toml(base, c, f"{base.name}_tuned",
+                                           observer_scale=scale), None
+            except ConfigError as exc:
+                text, err = "", str(exc)
+            label = f"c{k}" if scale == 1.0 else f"c{k}-x{scale:g}"
+            entries.append((label, c.N, c.T_x, c.amplitude, c.half_width, info, text, err))
 
     say(f"designing {len(entries)} candidates ...")
     todo = [i for i, e in enumerate(entries) if e[7] is None]

@@ -59,6 +59,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--max-candidates", type=int, default=d.max_candidates, metavar="N",
                    help=f"candidates from the survey analysis, besides the base (default "
                    f"{d.max_candidates})")
+    p.add_argument("--max-harmonics", type=int, default=d.max_harmonics, metavar="N",
+                   help=f"largest N proposed, 1 to 3 (default {d.max_harmonics})")
+    p.add_argument("--observer-scales", default=",".join(f"{v:g}" for v in d.observer_scales),
+                   metavar="F,F", help="seabed observers tried with every candidate: the "
+                   "base's gains.L2_poles times each factor (default "
+                   + ",".join(f"{v:g}" for v in d.observer_scales) + ")")
     p.add_argument("--criterion", default=d.criterion.value,
                    choices=[c.value for c in Criterion],
                    help="statistic of e_ss_inf over the training cuts that ranks the "
@@ -84,9 +90,15 @@ def _options(args: argparse.Namespace) -> TuneOptions:
     except ValueError:
         raise ConfigError("--criterion", f"unknown criterion {args.criterion!r}; choose one "
                           "of " + ", ".join(c.value for c in Criterion)) from None
+    try:
+        scales = tuple(float(v) for v in str(args.observer_scales).split(","))
+    except ValueError:
+        raise ConfigError("--observer-scales", f"expected numbers separated by commas, got "
+                          f"{args.observer_scales!r}") from None
     o = TuneOptions(train_cuts=args.train_cuts, test_cuts=args.test_cuts,
                     cut_length_m=args.cut_length, t_final=args.t_final, seed=args.seed,
-                    max_candidates=args.max_candidates, criterion=criterion,
+                    max_candidates=args.max_candidates, max_harmonics=args.max_harmonics,
+                    observer_scales=scales, criterion=criterion,
                     pitch_budget_deg=args.pitch_budget_deg, sensor=args.sensor,
                     disturbed=not args.nominal, workers=args.workers, dask=args.dask)
     o.validate()
@@ -104,6 +116,8 @@ def command_line(args: argparse.Namespace) -> str:
     if args.cut_length is not None:
         parts += ["--cut-length", f"{args.cut_length:g}"]
     parts += ["--seed", str(args.seed), "--max-candidates", str(args.max_candidates),
+              "--max-harmonics", str(args.max_harmonics), "--observer-scales",
+              ",".join(f"{float(v):g}" for v in str(args.observer_scales).split(",")),
               "--criterion", str(args.criterion)]
     if args.pitch_budget_deg is not None:
         parts += ["--pitch-budget-deg", f"{args.pitch_budget_deg:g}"]
