@@ -636,14 +636,13 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
         if not (math.isfinite(v) and 0.0 < v < 1.0e4):
             raise SeabedError(f"{survey}: cell size {what} = {v!r} m is not a usable cell size")
     ny, nx = grid.depth.shape
-    say(f"survey {survey}: {ny} x {nx} cells of {grid.dx:g} x {grid.dy:g} m, "
-        f"{100.0 * float(np.mean(np.isfinite(grid.depth))):.0f} % covered")
-
     length = (float(o.cut_length_m) if o.cut_length_m is not None
               else float(math.ceil(CUT_MARGIN * v_d * o.t_final)))
     n_cuts = o.train_cuts + o.test_cuts
     spacing = min(1.0, length / 4.0)
-    say(f"drawing {n_cuts} cuts of {length:g} m ...")
+    say(f"survey {survey}: {ny} x {nx} cells of {grid.dx:g} x {grid.dy:g} m, "
+        f"{100.0 * float(np.mean(np.isfinite(grid.depth))):.0f} % covered; drawing {n_cuts} "
+        f"cuts of {length:g} m ...")
     cuts = survey_cuts(grid, n_cuts, length, o.seed, spacing_m=spacing)
     train, test = cuts[:o.train_cuts], cuts[o.train_cuts:]
     seeds = [int(s) for s in np.random.SeedSequence(o.seed).generate_state(n_cuts)]
