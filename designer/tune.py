@@ -44,6 +44,7 @@ import hashlib
 import json
 import math
 import os
+import time
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -543,8 +544,8 @@ def _run_jobs(jobs: Sequence[_Job], tol: float, workers: int, dask: str | None,
         def make_tasks(n_workers: int) -> list[tuple[Any, ...]]:
             return [(j.files, sha, c, tol) for j in jobs for c in chunks(j.items, n_workers)]
 
-        results, _ = _run_dask(dask, make_tasks, total, tick)
-        return results
+        remote, _ = _run_dask(dask, make_tasks, total, tick)
+        return remote
     libs = [str(build_core(j.files)) for j in jobs]
     tasks = [(lib, c, tol) for lib, j in zip(libs, jobs, strict=True)
              for c in chunks(j.items, workers)]
@@ -677,12 +678,15 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
             entries.append((label, c.N, c.T_x, c.amplitude, c.half_width, info, text, err))
 
     say(f"designing {len(entries)} candidates ...")
-    todo = [i for i, e in enumerate(entries) if e[7] is None]
+    # the largest tables first, so that the worker processes finish together
+    todo = sorted((i for i, e in enumerate(entries) if e[7] is None),
+                  key=lambda i: (-entries[i][1], i))
+    t0 = time.perf_counter()
     done = _design_all([(entries[i][6], f"{base.name}_tuned") for i in todo], workers)
     designed: dict[int, tuple[dict[str, str] | None, dict[str, Any], str]] = dict(
         zip(todo, done, strict=True))
     n_ok = sum(1 for v in designed.values() if v[0] is not None)
-    say(f"designed {n_ok} of {len(entries)} candidates")
+    say(f"designed {n_ok} of {len(entries)} candidates ({time.perf_counter() - t0:.1f} s)")
 
     scenario = Scenario.from_config(base) if o.disturbed else Scenario()
     t_ss = T_SS_FRACTION * o.t_final
@@ -714,7 +718,9 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
         warnings = run_warnings(base, train[0], jobs[0].items[0][1])
     say(f"flying {run_id} training runs ({len(train)} cuts x {len(jobs)} designs, sensor "
         f"{sensor.name}) ...")
+    t0 = time.perf_counter()
     results = _run_jobs(jobs, tol, workers, address, lambda _n: None)
+    say(f"flew {len(results)} training runs ({time.perf_counter() - t0:.1f} s)")
     per: dict[int, list[dict[str, Any]]] = {i: [{}] * len(train) for i in cfgs}
     for rid, m in results.items():
         i, j = index[rid]
@@ -762,13 +768,14 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
             test_index[rid] = (ctrl, j)
             rid += 1
         test_jobs.append(_Job(files, items))
+    t0 = time.perf_counter()
     got = _run_jobs(test_jobs, tol, workers, address, lambda _n: None)
     test_runs: dict[str, list[dict[str, Any]]] = {c: [{}] * len(test)
                                                    for c in ("regulator", *BASELINES)}
     for r, m in got.items():
         ctrl, j = test_index[r]
         test_runs[ctrl][j] = _keep(m)
-    say(f"flew {rid} held-out runs")
+    say(f"flew {rid} held-out runs ({time.perf_counter() - t0:.1f} s)")
     return TuneResult(
         survey=str(survey), survey_sha256=sha, grid=grid, base=base,
         base_source=base_source or base.name, options=dataclasses.replace(o, dask=None),
