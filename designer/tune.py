@@ -77,7 +77,7 @@ from bottomfollow.designer.sim.scenario import Scenario, SimOptions
 
 __all__ = [
     "BASELINES", "CUT_MARGIN", "DEFAULT_SENSOR", "MIN_ALTITUDE_M", "T_SS_FRACTION",
-    "CandidateResult", "Criterion", "TuneOptions", "TuneResult", "candidate_toml",
+    "CandidateResult", "Criterion", "TuneError", "TuneOptions", "TuneResult", "candidate_toml",
     "config_toml", "file_sha256", "tune",
 ]
 
@@ -94,6 +94,10 @@ BASELINES = ("simple", "pid")
 #: Per-run metrics kept in ``tune.json``.
 METRIC_KEYS = ("e_ss_inf", "e_ss_2", "e_ss_rms", "altitude_min", "theta_max_deg",
                "q_ref_rms", "theta_rms_deg", "converged", "contact", "diverged")
+
+
+class TuneError(RuntimeError):
+    """No candidate could be designed (a failed computation: the CLI exits 1)."""
 
 
 class Criterion(StrEnum):
@@ -550,6 +554,8 @@ def _run_jobs(jobs: Sequence[_Job], tol: float, workers: int, dask: str | None,
     tasks = [(lib, c, tol) for lib, j in zip(libs, jobs, strict=True)
              for c in chunks(j.items, workers)]
     results: dict[int, dict[str, Any]] = {}
+    if not tasks:
+        return results
     if workers <= 1:
         for t in tasks:
             got = _mc_worker(t)
@@ -620,6 +626,8 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
         Bad options or base configuration.
     SimulationError
         A run could not be done (no C compiler, dask unreachable, ...).
+    TuneError
+        No candidate could be designed.
     """
     o = options or TuneOptions()
     o.validate()
@@ -743,7 +751,7 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
                                                       ranked[k].score, k))
     ranked = [ranked[k] for k in order]
     if ranked[0].error is not None:
-        raise ConfigError("tune", "no candidate could be designed: " + "; ".join(
+        raise TuneError("no candidate could be designed: " + "; ".join(
             f"{c.label}: {c.error}" for c in ranked))
     chosen = ranked[0]
     chosen_i = [e[0] for e in entries].index(chosen.label)

@@ -148,6 +148,11 @@ def test_deterministic(tuned: Path, survey: Path, tmp_path: Path) -> None:
 
 def test_rerun_into_own_folder_and_refusal(tuned: Path, survey: Path, tmp_path: Path,
                                            capsys: pytest.CaptureFixture[str]) -> None:
+    own = tmp_path / "own"
+    assert _run(str(survey), "--out", str(own), *FAST) == 0
+    assert _run(str(survey), "--out", str(own), *FAST, "--seed", "3") == 0  # its own folder
+    assert json.loads((own / "tune.json").read_text())["options"]["seed"] == 3
+    capsys.readouterr()
     user = tmp_path / "mine"
     user.mkdir()
     (user / "notes.txt").write_text("mine\n")

@@ -72,6 +72,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--pitch-budget-deg", type=float, default=None, metavar="DEG",
                    help="largest pitch of a feasible candidate (deg; default: the base's "
                    "limits.theta_max_deg)")
+    p.add_argument("--min-altitude", type=float, default=d.min_altitude_m, metavar="M",
+                   help=f"smallest altitude of a feasible candidate (m, default "
+                   f"{d.min_altitude_m:g}: no seabed contact)")
     p.add_argument("--nominal", action="store_true",
                    help="fly the nominal scenario instead of the disturbed one")
     p.add_argument("--workers", type=int, default=None, metavar="W",
@@ -99,7 +102,8 @@ def _options(args: argparse.Namespace) -> TuneOptions:
                     cut_length_m=args.cut_length, t_final=args.t_final, seed=args.seed,
                     max_candidates=args.max_candidates, max_harmonics=args.max_harmonics,
                     observer_scales=scales, criterion=criterion,
-                    pitch_budget_deg=args.pitch_budget_deg, sensor=args.sensor,
+                    pitch_budget_deg=args.pitch_budget_deg,
+                    min_altitude_m=args.min_altitude, sensor=args.sensor,
                     disturbed=not args.nominal, workers=args.workers, dask=args.dask)
     o.validate()
     return o
@@ -121,6 +125,7 @@ def command_line(args: argparse.Namespace) -> str:
               "--criterion", str(args.criterion)]
     if args.pitch_budget_deg is not None:
         parts += ["--pitch-budget-deg", f"{args.pitch_budget_deg:g}"]
+    parts += ["--min-altitude", f"{args.min_altitude:g}"]
     if args.nominal:
         parts.append("--nominal")
     return " ".join(shlex.quote(p) for p in parts)

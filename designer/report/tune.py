@@ -368,8 +368,9 @@ def _candidate_row(c: CandidateResult, chosen: str) -> str:
                 default=None)
     alt = min((m["altitude_min"] for m in c.per_cut if _finite(m["altitude_min"])),
               default=None)
-    return (f"| {name} | {c.N} | {c.T_x:.2f} | {c.amplitude:.3f} | {c.half_width:.3f} | {cov} "
-            f"| {_f(c.score)} | {_f(alt, 2)} | {_f(pitch, 1)} | {status} |")
+    scale = a.get("observer_scale", 1.0) if a else 1.0
+    return (f"| {name} | {c.N} | {c.T_x:.2f} | {c.amplitude:.3f} | {c.half_width:.3f} | "
+            f"x{scale:g} | {cov} | {_f(c.score)} | {_f(alt, 2)} | {_f(pitch, 1)} | {status} |")
 
 
 def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
@@ -412,6 +413,12 @@ def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
         + f", echo sounder `{r.sensor}`; cut i has its own noise seed, the same for every "
         "controller flown over it.",
         "",
+        "Candidates: the base configuration as it is, and each of the survey analysis' "
+        f"{o.max_candidates} best proposals (up to N = {o.max_harmonics}) with each seabed "
+        "observer of the factors " + ", ".join(f"{v:g}" for v in o.observer_scales)
+        + " on the base's gains.L2_poles (extended to 2N + 1 poles with the spacing of its "
+        "first two).",
+        "",
         f"Criterion: the {o.criterion.describe()} of e_ss_inf over the training cuts (a "
         f"diverged run counts as inf). Feasible: {j['criterion']['feasible']}. Ranking: "
         f"{j['criterion']['ranking']}. The baselines `simple` and `pid` use the chosen "
@@ -436,12 +443,13 @@ def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
         "## Candidates (training cuts)",
         "",
         f"`score` = {o.criterion.value} of e_ss_inf (m); `alt min` and `pitch max` are over "
-        "all training runs; `coverage` = fraction of the followable slope energy the "
+        "all training runs; `observer` = the factor on the base's seabed observer poles "
+        "(gains.L2_poles); `coverage` = fraction of the followable slope energy the "
         "exo-system covers (survey analysis). Best first.",
         "",
-        "| candidate | N | T_x (m) | amplitude (m) | box (m) | coverage | score (m) | "
+        "| candidate | N | T_x (m) | amplitude (m) | box (m) | observer | coverage | score (m) | "
         "alt min (m) | pitch max (deg) | status |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     lines += [_candidate_row(x, c.label) for x in r.candidates]
     lines += [
