@@ -148,7 +148,9 @@ class TuneOptions:
     max_candidates : int
         Candidates taken from the survey analysis (>= 1), besides the base design.
     max_harmonics : int
-        Largest ``N`` proposed (1 to 3).
+        Largest ``N`` proposed (1 to 3). Default 2: an ``N = 3`` design takes about 47 s
+        (README, Benchmarks), and on neither shipped BAG did one beat the best ``N <= 2``
+        candidate on the training cuts (measured with ``--max-harmonics 3``).
     observer_scales : tuple of float
         Seabed observers tried with every analysis candidate: the base's
         ``gains.L2_poles`` (extended to ``2N + 1``) times each factor (1: as the base;
@@ -178,7 +180,7 @@ class TuneOptions:
     t_final: float = 600.0
     seed: int = 1
     max_candidates: int = 4
-    max_harmonics: int = 3
+    max_harmonics: int = 2
     observer_scales: tuple[float, ...] = (1.0, 0.5)
     criterion: Criterion = Criterion.P95
     pitch_budget_deg: float | None = None
