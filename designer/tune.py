@@ -76,7 +76,7 @@ from bottomfollow.designer.sim.runspec import RunSpec, build_spec
 from bottomfollow.designer.sim.scenario import Scenario, SimOptions
 
 __all__ = [
-    "BASELINES", "CUT_MARGIN", "DEFAULT_SENSOR", "MIN_ALTITUDE_M", "T_SS_FRACTION",
+    "BASELINES", "BASE_KEY", "CUT_MARGIN", "DEFAULT_SENSOR", "MIN_ALTITUDE_M", "T_SS_FRACTION",
     "CandidateResult", "Criterion", "TuneError", "TuneOptions", "TuneResult", "candidate_toml",
     "config_toml", "file_sha256", "tune",
 ]
@@ -91,6 +91,8 @@ MIN_ALTITUDE_M = 1.0
 T_SS_FRACTION = 0.25
 #: The baselines the chosen design is compared with on the held-out cuts.
 BASELINES = ("simple", "pid")
+#: Key of the base design's held-out runs (the design one would use without tuning).
+BASE_KEY = "base"
 #: Per-run metrics kept in ``tune.json``.
 METRIC_KEYS = ("e_ss_inf", "e_ss_2", "e_ss_rms", "altitude_min", "theta_max_deg",
                "q_ref_rms", "theta_rms_deg", "converged", "contact", "diverged")
@@ -340,7 +342,9 @@ class TuneResult:
     chosen_config : Config
         Its configuration.
     test_runs : dict
-        ``{"regulator" | "simple" | "pid": [metrics per held-out cut]}``.
+        ``{"regulator" | "simple" | "pid" | "base": [metrics per held-out cut]}``: the
+        chosen design, the baselines, and the base design as it is (absent if it could not
+        be designed).
     pitch_budget_deg : float
         The pitch budget applied (deg).
     warnings : list of str
@@ -762,29 +766,31 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
         f"{chosen.half_width:.3g} m ({o.criterion.value} e_ss_inf {chosen.score:.3g} m, "
         f"{'feasible' if chosen.feasible else 'NOT feasible'})")
 
-    say(f"flying {3 * len(test)} held-out runs ...")
+    # the chosen design, the baselines and, for comparison, the base design as it is
+    flown: list[tuple[str, str, Config, dict[str, str] | None, np.ndarray]] = [
+        ("regulator", "regulator", chosen_cfg, designed[chosen_i][0], np.zeros(0))]
+    for ctrl in BASELINES:
+        flown.append((ctrl, ctrl, chosen_cfg, None, make_controller(ctrl, chosen_cfg,
+                                                                     None).params))
+    if 0 in cfgs:
+        flown.append((BASE_KEY, "regulator", cfgs[0], designed[0][0], np.zeros(0)))
+    say(f"flying {len(flown) * len(test)} held-out runs ...")
     test_jobs: list[_Job] = []
     test_index: dict[int, tuple[str, int]] = {}
     rid = 0
-    for ctrl in ("regulator", *BASELINES):
-        if ctrl == "regulator":
-            files, params = designed[chosen_i][0], np.zeros(0)
-        else:
-            files, params = None, make_controller(ctrl, chosen_cfg, None).params
+    for key, ctrl, cfg, files, params in flown:
         items = []
         for j, sb in enumerate(test):
-            items.append((rid, build_spec(chosen_cfg, sb, ctrl, opts(sb, seeds_test[j]),
-                                          params)))
-            test_index[rid] = (ctrl, j)
+            items.append((rid, build_spec(cfg, sb, ctrl, opts(sb, seeds_test[j]), params)))
+            test_index[rid] = (key, j)
             rid += 1
         test_jobs.append(_Job(files, items))
     t0 = time.perf_counter()
     got = _run_jobs(test_jobs, tol, workers, address, lambda _n: None)
-    test_runs: dict[str, list[dict[str, Any]]] = {c: [{}] * len(test)
-                                                   for c in ("regulator", *BASELINES)}
+    test_runs: dict[str, list[dict[str, Any]]] = {f[0]: [{}] * len(test) for f in flown}
     for r, m in got.items():
-        ctrl, j = test_index[r]
-        test_runs[ctrl][j] = _keep(m)
+        key, j = test_index[r]
+        test_runs[key][j] = _keep(m)
     say(f"flew {rid} held-out runs ({time.perf_counter() - t0:.1f} s)")
     return TuneResult(
         survey=str(survey), survey_sha256=sha, grid=grid, base=base,

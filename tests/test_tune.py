@@ -124,8 +124,10 @@ def test_tune_json_keys(tuned: Path) -> None:
         assert c["score"] == pytest.approx(np.percentile([m["e_ss_inf"] for m in c["train"]],
                                                          95.0))
     runs = j["held_out"]["runs"]
-    assert set(runs) == {"regulator", "simple", "pid"}
+    assert set(runs) == {"regulator", "simple", "pid", "base"}
     assert all(len(v) == 3 for v in runs.values())
+    if j["chosen"]["label"] == "base":  # the same design on the same cuts and seeds
+        assert runs["base"] == runs["regulator"]
     wins = j["held_out"]["wins"]
     assert wins == count_wins(runs)
     assert any(v["text"].startswith(f"the tuned design beats both baselines on {wins['both']} "

@@ -25,7 +25,13 @@ import numpy as np
 from bottomfollow.designer.report.paper import Verdict
 from bottomfollow.designer.seabed import Seabed
 from bottomfollow.designer.sim.metrics import _json_clean
-from bottomfollow.designer.tune import BASELINES, T_SS_FRACTION, CandidateResult, TuneResult
+from bottomfollow.designer.tune import (
+    BASE_KEY,
+    BASELINES,
+    T_SS_FRACTION,
+    CandidateResult,
+    TuneResult,
+)
 
 __all__ = ["WIN_TARGET", "count_wins", "tune_files", "verdict_contact", "verdict_pitch",
            "verdict_wins_both"]
@@ -39,6 +45,15 @@ SCENARIO_DISTURBED = ("disturbed scenario (the base's [disturbance] noise and au
                       "disturbance bounds, a 2 cm/s current, 5 % dropouts, 1 % outliers)")
 SCENARIO_NOMINAL = "nominal scenario (no disturbance)"
 _ENDPOINTS = re.compile(r"from \(([^,]+), ([^)]+)\) to \(([^,]+), ([^)]+)\) m grid-local")
+
+
+def _flown(r: TuneResult) -> list[str]:
+    """Keys of ``r.test_runs`` in report order: the chosen design, the baselines, the base."""
+    return [k for k in (*CONTROLLERS, BASE_KEY) if k in r.test_runs]
+
+
+def _label(key: str) -> str:
+    return {"regulator": "tuned regulator", BASE_KEY: "base design"}.get(key, key)
 
 
 def _finite(v: Any) -> bool:
@@ -225,14 +240,14 @@ def fig_errors(r: TuneResult) -> bytes:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     data = []
-    for ctrl in CONTROLLERS:
+    keys = _flown(r)
+    for ctrl in keys:
         vals = [float(m["e_ss_inf"]) for m in r.test_runs[ctrl] if _finite(m["e_ss_inf"])]
         data.append(vals if vals else [float("nan")])
     ax.boxplot(data, showfliers=False)
-    ax.set_xticks(range(1, len(CONTROLLERS) + 1),
-                  [f"{'tuned regulator' if c == 'regulator' else c}" for c in CONTROLLERS])
+    ax.set_xticks(range(1, len(keys) + 1), [_label(c) for c in keys])
     n = len(r.test)
-    for k, ctrl in enumerate(CONTROLLERS, start=1):
+    for k, ctrl in enumerate(keys, start=1):
         ys = [m["e_ss_inf"] for m in r.test_runs[ctrl]]
         xs = [k + 0.25 * ((j + 0.5) / max(n, 1) - 0.5) for j in range(n)]
         ax.plot([x for x, y in zip(xs, ys, strict=True) if _finite(y)],
@@ -277,8 +292,17 @@ def _verdicts(r: TuneResult, wins: Mapping[str, Any]) -> list[Verdict]:
         out.append(Verdict(w * 2 > n, f"the tuned design beats {b} on {w} of {n} held-out cuts "
                            f"({'a' if w * 2 > n else 'NOT a'} majority; rule: lower e_ss_inf on "
                            "the cut)"))
-    for ctrl in CONTROLLERS:
-        name = "the tuned regulator" if ctrl == "regulator" else ctrl
+    if BASE_KEY in r.test_runs:
+        n = len(r.test_runs[BASE_KEY])
+        w = sum(1 for a, b in zip(r.test_runs["regulator"], r.test_runs[BASE_KEY], strict=True)
+                if beats(a["e_ss_inf"], b["e_ss_inf"]))
+        out.append(Verdict(w * 2 > n, f"the tuned design beats the base design "
+                           f"({r.base_source}: N = {r.base.exo.N}, T_x = {r.base.exo.T_x:g} m) "
+                           f"on {w} of {n} held-out cuts ({'a' if w * 2 > n else 'NOT a'} "
+                           "majority; rule: lower e_ss_inf on the cut)"))
+    for ctrl in _flown(r):
+        name = "the tuned regulator" if ctrl == "regulator" else (
+            "the base design" if ctrl == BASE_KEY else ctrl)
         out.append(verdict_contact(r.test_runs[ctrl], r.options.min_altitude_m, name))
         out.append(verdict_pitch(r.test_runs[ctrl], r.pitch_budget_deg, name))
     c = r.chosen
@@ -337,14 +361,14 @@ def tune_json(r: TuneResult, command: str) -> dict[str, Any]:
                    "amplitude": r.chosen.amplitude, "half_width": r.chosen.half_width,
                    "score": r.chosen.score, "feasible": r.chosen.feasible},
         "held_out": {
-            "runs": {c: list(r.test_runs[c]) for c in CONTROLLERS},
+            "runs": {c: list(r.test_runs[c]) for c in _flown(r)},
             "e_ss_inf": {c: _stats([m["e_ss_inf"] for m in r.test_runs[c]])
-                         for c in CONTROLLERS},
+                         for c in _flown(r)},
             "contact": {c: sum(1 for m in r.test_runs[c] if not _finite(m["altitude_min"])
-                               or m["altitude_min"] < o.min_altitude_m) for c in CONTROLLERS},
+                               or m["altitude_min"] < o.min_altitude_m) for c in _flown(r)},
             "theta_max_deg": {c: max((m["theta_max_deg"] for m in r.test_runs[c]
                                       if _finite(m["theta_max_deg"])), default=None)
-                              for c in CONTROLLERS},
+                              for c in _flown(r)},
             "wins": wins,
         },
         "verdicts": [{"ok": v.ok, "text": v.text} for v in _verdicts(r, wins)],
@@ -456,11 +480,14 @@ def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
         "",
         "## Held-out cuts",
         "",
-        "| cut | tuned regulator e_ss_inf (m) | simple | pid | beats both |",
-        "|---|---|---|---|---|",
+        "e_ss_inf (m) per held-out cut; `base design` is the base configuration as it is "
+        "(no tuning), for comparison.",
+        "",
+        "| cut | " + " | ".join(_label(c) for c in _flown(r)) + " | beats both baselines |",
+        "|---|" + "---|" * len(_flown(r)) + "---|",
     ]
     for k, sb in enumerate(r.test):
-        row = [_f(r.test_runs[ctrl][k]["e_ss_inf"]) for ctrl in CONTROLLERS]
+        row = [_f(r.test_runs[ctrl][k]["e_ss_inf"]) for ctrl in _flown(r)]
         lines.append(f"| {sb.name} | " + " | ".join(row)
                      + f" | {'yes' if wins['per_cut'][k]['both'] else 'no'} |")
     lines += [
@@ -469,9 +496,9 @@ def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
         f"{o.min_altitude_m:g} m altitude | max pitch (deg) |",
         "|---|---|---|---|---|---|",
     ]
-    for ctrl in CONTROLLERS:
+    for ctrl in _flown(r):
         s = ho["e_ss_inf"][ctrl]
-        lines.append(f"| {ctrl} | {_f(s['median'])} | {_f(s['p95'])} | {_f(s['max'])} | "
+        lines.append(f"| {_label(ctrl)} | {_f(s['median'])} | {_f(s['p95'])} | {_f(s['max'])} | "
                      f"{ho['contact'][ctrl]} | {_f(ho['theta_max_deg'][ctrl], 1)} |")
     lines += ["", "![held-out e_ss_inf](held_out_e_ss_inf.png)", ""]
     if r.warnings:
