@@ -15,6 +15,9 @@ Rules (each is recorded in ``tune.json``):
   ``seed``); the first ``train_cuts`` train, the others are held out. They are different
   draws (start point and heading), not necessarily spatially apart. Cut length: ``cut_length_m``
   or ``ceil(CUT_MARGIN V_d t_final)`` m, so the track a run covers fits in the cut.
+* Sensor: the runs fly the echo sounder ``sensor`` (default: the base's ``[sensor]``
+  if it is not ``ideal``, else :data:`DEFAULT_SENSOR`), and every candidate, the base
+  included, carries it in its ``[sensor]`` section, so the design knows its instrument.
 * Runs: the disturbed scenario (:meth:`Scenario.from_config` of the base configuration),
   the echo sounder ``sensor``, ``t_final`` seconds, window ``[T_SS_FRACTION t_final,
   t_final]``, each run starting at the target depth ``z_s(0) - h_d`` (the capture is not
@@ -54,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer.config import Config, ConfigError, GainMode, from_dict
+from bottomfollow.designer.config import Config, ConfigError, GainMode, Sensor, from_dict
 from bottomfollow.designer.seabed import Grid, Seabed, SeabedError
 from bottomfollow.designer.seabed.analysis import (
     Candidate,
@@ -78,7 +81,7 @@ from bottomfollow.designer.sim.scenario import Scenario, SimOptions
 __all__ = [
     "BASELINES", "BASE_KEY", "CUT_MARGIN", "DEFAULT_SENSOR", "MIN_ALTITUDE_M", "T_SS_FRACTION",
     "CandidateResult", "Criterion", "TuneError", "TuneOptions", "TuneResult", "candidate_toml",
-    "config_toml", "file_sha256", "tune",
+    "config_toml", "file_sha256", "tune", "with_flown_sensor",
 ]
 
 #: Echo sounder of the runs when neither ``--sensor`` nor the base ``[sensor]`` names one.
@@ -595,12 +598,15 @@ def _feasibility(per_cut: Sequence[Mapping[str, Any]], min_alt: float, budget: f
     return not why, "; ".join(why)
 
 
-def _resolve_sensor(base: Config, name: str | None) -> sns.Sensors:
+def with_flown_sensor(base: Config, name: str | None) -> Config:
+    """``base`` with the ``[sensor]`` the runs fly: preset ``name`` (no overrides) if given,
+    else the base's own section if its preset is not ``ideal``, else
+    :data:`DEFAULT_SENSOR`. Every candidate is designed for the instrument it flies with."""
     if name is not None:
-        return sns.resolve(name)
+        return dataclasses.replace(base, sensor=Sensor(preset=name))
     if base.sensor.preset != "ideal":
-        return sns.from_config(base)
-    return sns.resolve(DEFAULT_SENSOR)
+        return base
+    return dataclasses.replace(base, sensor=Sensor(preset=DEFAULT_SENSOR))
 
 
 def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | None = None, *,
@@ -612,7 +618,8 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
     survey : str or os.PathLike
         Survey file (BAG, GeoTIFF, XYZ/CSV, npz) or folder of GeoTIFF tiles.
     base : Config
-        Base configuration (everything but ``[exo]`` and the box).
+        Base configuration (everything but ``[exo]``, the box, the seabed observer and
+        ``[sensor]``, which becomes the flown one: :func:`with_flown_sensor`).
     options : TuneOptions or None
         Options (default :class:`TuneOptions`).
     base_source : str
@@ -640,7 +647,8 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
     say = progress or (lambda _msg: None)
     address = check_dask_address(o.dask) if o.dask is not None else None
     workers = o.workers or os.cpu_count() or 1
-    sensor = _resolve_sensor(base, o.sensor)
+    base = with_flown_sensor(base, o.sensor)
+    sensor = sns.from_config(base)
     budget = base.limits.theta_max_deg if o.pitch_budget_deg is None else o.pitch_budget_deg
     v_d = base.mission.V_d
 

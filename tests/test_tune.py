@@ -105,6 +105,7 @@ def test_config_loads_with_the_chosen_design(tuned: Path, survey: Path) -> None:
         "observer_scale", 1.0)
     assert cfg.gains.L2_poles[:3] == tuple(scale * p for p in base.gains.L2_poles)
     assert cfg.safety == base.safety and cfg.vehicle == base.vehicle
+    assert cfg.sensor.preset == "imagenex852"  # designed for the instrument it flew with
 
 
 def test_tune_json_keys(tuned: Path) -> None:
