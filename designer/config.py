@@ -418,11 +418,12 @@ class RangeObserver:
     process_gain : float
         Scale of the process noise: harmonic ``i`` gets the intensity
         ``process_gain hw_i^2 V_d / T_x`` (m^2/s) on each of its two states, with
-        ``hw_i`` the box half-width of that harmonic, and ``xi_0`` the same with
-        ``hw``: each amplitude may wander by its box over one horizon ``T_x``.
+        ``hw_i`` the box half-width of that harmonic: each amplitude may wander by
+        ``sqrt(process_gain)`` times its box over one horizon ``T_x``.
     mean_process_gain : float
-        The same for ``xi_0``, the mean depth, which has to follow the trends a
-        Fourier series over ``T_x`` does not hold (a seabed deepening along the track).
+        The same for ``xi_0``, the mean depth, with the altitude ``h_d`` as its scale
+        (not the box: the mean depth has to follow the trends a Fourier series over
+        ``T_x`` does not hold, a seabed deepening along the track, whatever the box).
     sigma_min_m : float
         Range noise (m, std) assumed on top of the sensor's figures (seabed texture
         and the model's unmodelled wavelengths).
@@ -442,7 +443,7 @@ class RangeObserver:
     """
 
     process_gain: float = 1.0e-4
-    mean_process_gain: float = 1.0e-2
+    mean_process_gain: float = 4.0e-2
     sigma_min_m: float = 0.05
     floor_sigmas: float = 3.0
     gate_sigmas: float = 5.0

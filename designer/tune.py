@@ -450,7 +450,8 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     candidate's; the collocation method and grid are left to their defaults for ``N``
     (``method`` and ``n_points`` dropped) unless ``N`` equals the base's; ``L2_poles``
     follow :func:`_poles_for`, multiplied by ``observer_scale`` (0.5: a seabed observer
-    half as fast).
+    half as fast), and ``range_observer`` process gains by its square (the same for the
+    Kalman observer of ``bf_step_range``).
 
     Raises
     ------
@@ -466,6 +467,10 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
                           f"(observer scale {observer_scale:g})")
     if base.gains.L2_poles is not None:
         d["gains"]["L2_poles"] = [observer_scale * p for p in _poles_for(base, n) or ()]
+    # the echo-sounder path's Kalman observer: its bandwidth goes as the square root of
+    # the process noise, so the same factor on the bandwidth is its square on the gains
+    for key in ("process_gain", "mean_process_gain"):
+        d["range_observer"][key] = float(d["range_observer"][key]) * observer_scale ** 2
     d["exo"].update(N=n, T_x=float(cand.T_x), amplitude=float(cand.amplitude))
     d["collocation"]["half_width"] = float(cand.half_width)
     if n != base.exo.N:

@@ -22,22 +22,23 @@ that row:
   ``k = P H^T / s``, ``xi <- xi + k nu``, ``P <- P - s k k^T``.
 
 The process noise ``Q`` comes from the seabed the design covers (each harmonic
-amplitude may wander by its box over one horizon, :class:`~bottomfollow.designer.
-config.RangeObserver`), the measurement noise from the sensor's figures, so
-neither gain is placed by hand and altimeter noise is weighed against the seabed
-it can hide. A wide beam answers first from the point of the cone nearest to the
-vehicle: over a locally plane seabed of slope ``s = dz_s/dx`` the normal
-``-atan(s)`` clamped to the cone; the filter's own slope estimate at the axis
-point gives it. Left over: side-lobe echoes over steep slopes (not predicted:
-a mispredicted lobe misplaces the echo by metres; the innovation gate takes
-them as outliers), the curvature of the
-seabed across the footprint (the nearest point of a curved seabed is not that of
-its tangent plane) and the error of the slope estimate, both of second order in
-the beam width; the pitch error adds ``r (|sin phi| + |s| cos phi) sigma_theta``
-to the range noise the filter assumes.
+amplitude may wander by a fraction of its box over one horizon, the mean depth by a
+fraction of the altitude, :class:`~bottomfollow.designer.config.RangeObserver`), the
+measurement noise from the sensor's figures, so neither gain is placed by hand and
+altimeter noise is weighed against the seabed it can hide. A wide beam answers first
+from the point of the cone nearest to the vehicle: over a locally plane seabed of
+slope ``s = dz_s/dx`` the normal ``-atan(s)`` clamped to the cone; the filter's own
+slope estimate at the axis point gives it. Left over: side-lobe echoes over steep
+slopes (not predicted: a mispredicted lobe misplaces the echo by metres; the
+innovation gate takes them as outliers), the curvature of the seabed across the
+footprint (the nearest point of a curved seabed is not that of its tangent plane)
+and the error of the slope estimate, both of second order in the beam width; the
+pitch error adds ``r (|sin phi| + |s| cos phi) sigma_theta`` to the range noise the
+filter assumes.
 
 This module computes the constants (plain data, from the design's ``[sensor]``
-and ``[range_observer]``); :mod:`.reference` and ``bf_controller.c.jinja`` run
+and ``[range_observer]``); :mod:`bottomfollow.designer.controller.reference` and
+``bf_controller.c.jinja`` run
 the same operations.
 """
 
@@ -99,7 +100,8 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     ro = cfg.range_observer
     hw = float(cfg.half_width)
     rate = V_d / T_x  # horizons per second (1/s)
-    q_dt = [ro.mean_process_gain * hw * hw * rate * dt]
+    h = float(cfg.mission.h_d)
+    q_dt = [ro.mean_process_gain * h * h * rate * dt]
     p0 = [float(cfg.exo.amplitude) ** 2]
     for i in range(N):
         hw_i = hw / (i + 1)

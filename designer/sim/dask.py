@@ -113,10 +113,10 @@ def _run_dask(address: str, make_tasks: Callable[[int], list[tuple[Any, ...]]], 
             raise SimulationError(f"the dask scheduler at {address} has no workers "
                                   f"(waited {DASK_TIMEOUT_S:g} s)") from exc
         n_workers = max(1, len(client.nthreads()))
-        # a worker that cannot import ``designer`` dies on its first task and the
-        # campaign would hang: ask first, with a stdlib function
-        cannot = [w for w, spec in client.run(importlib.util.find_spec, "designer").items()
-                  if spec is None]
+        # a worker that cannot import ``bottomfollow.designer`` dies on its first task and
+        # the campaign would hang: ask first, with a stdlib function
+        found = client.run(importlib.util.find_spec, "bottomfollow.designer")
+        cannot = [w for w, spec in found.items() if spec is None]
         if cannot:
             raise SimulationError(f"{len(cannot)} of the dask workers at {address} cannot import "
                                   f"the designer package (e.g. {cannot[0]}); install bottomfollow "
