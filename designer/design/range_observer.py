@@ -38,8 +38,7 @@ filter assumes.
 
 This module computes the constants (plain data, from the design's ``[sensor]``
 and ``[range_observer]``); :mod:`bottomfollow.designer.controller.reference` and
-``bf_controller.c.jinja`` run
-the same operations.
+``bf_controller.c.jinja`` run the same operations.
 """
 
 from __future__ import annotations
