@@ -7,10 +7,13 @@ the two baselines (with the firmware tilt compensation when there is an AHRS).
 "Before" is today's regulator design fed the raw range as if it were the vertical
 altitude (the design assumes ``ideal`` while the vehicle flies the instrument).
 
-Prints a markdown table of ``e_ss_inf`` (m) / minimum altitude (m) / maximum pitch
-(deg, over the window) per run, and writes it with the raw figures to
+Prints a markdown table of ``e_ss_inf`` (m) / minimum altitude (m) per run, and a
+second one for the disturbed scenario (``Scenario.from_config``) with the default
+preset: Bering, the Monterey flank and 16 random Monterey cuts (as ``bottomfollow
+paper``: 600 m, seed 5, starting 5 m above the target), with ``q_ref_rms`` and the
+pitch on the window; writes them with the raw figures to
 ``benchmarks/results/sensor_table.{md,json}``. ``--quick``: the sinusoid and Bering
-only, 600 s.
+only, 600 s, no disturbed table.
 """
 
 from __future__ import annotations
@@ -22,9 +25,12 @@ from pathlib import Path
 from typing import Any
 
 from bottomfollow.designer.cli.sim import with_sensor
-from bottomfollow.designer.config import load_config
+from bottomfollow.designer.config import DEFAULT_SENSOR, load_config
 from bottomfollow.designer.instruments import from_config
+from bottomfollow.designer.seabed.catalogue import bathymetry_dir
+from bottomfollow.designer.seabed.grid import load_grid, random_transects
 from bottomfollow.designer.sim import SimOptions, simulate
+from bottomfollow.designer.sim.scenario import Scenario
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PRESETS = ("imagenex852", "ping2", "psa916")
@@ -62,6 +68,53 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
     return rows
 
 
+def disturbed(count: int = 16) -> list[dict[str, Any]]:
+    """Regulator, simple and pid with the default preset and the disturbed scenario."""
+    cfg = with_sensor(load_config("real_seabed"), DEFAULT_SENSOR)
+    grid = load_grid(bathymetry_dir() / "monterey_canyon_grid.npz")
+    seabeds: list[Any] = ["bering", "monterey_flank"]
+    seabeds += random_transects(grid, count, 600.0, 5)
+    rows = []
+    for sb in seabeds:
+        name = sb if isinstance(sb, str) else sb.name
+        z0 = None if isinstance(sb, str) else float(sb.depth_at(0.0)) - cfg.mission.h_d - 5.0
+        for ctrl in ("regulator", "simple", "pid"):
+            opts = SimOptions(t_final=1000.0, log_dt=None, sensor=None, z0=z0,
+                              scenario=Scenario.from_config(cfg))
+            m = simulate(cfg, sb, ctrl, opts).metrics
+            r = _row("real_seabed", name, DEFAULT_SENSOR + " disturbed", ctrl, m)
+            r["theta_max_ss_deg"] = float(m["theta_max_ss_deg"])
+            rows.append(r)
+        print(name, "  ".join(f"{r['controller']}: {r['e_ss_inf']:.3f}" for r in rows[-3:]),
+              flush=True)
+    return rows
+
+
+def disturbed_table(rows: list[dict[str, Any]]) -> str:
+    """Markdown, a line per seabed, and the win count over the random cuts."""
+    out = ["| seabed | regulator | simple | pid | regulator wins both | q_ref_rms reg / pid "
+           "(rad/s) | pitch on the window reg (deg) |", "|---|---|---|---|---|---|---|"]
+    names = list(dict.fromkeys(r["seabed"] for r in rows))
+    cut_wins = 0
+    n_cuts = 0
+    for name in names:
+        by = {r["controller"]: r for r in rows if r["seabed"] == name}
+        reg, sim_, pid = by["regulator"], by["simple"], by["pid"]
+        win = reg["e_ss_inf"] < sim_["e_ss_inf"] and reg["e_ss_inf"] < pid["e_ss_inf"]
+        if name.startswith("cut"):
+            n_cuts += 1
+            cut_wins += int(win)
+        contact = "" if reg["altitude_min"] >= 1.0 else " **contact**"
+        out.append(f"| {name} | {reg['e_ss_inf']:.3f}{contact} | {sim_['e_ss_inf']:.3f} | "
+                   f"{pid['e_ss_inf']:.3f} | {'yes' if win else 'no'} | "
+                   f"{reg['q_ref_rms']:.3f} / {pid['q_ref_rms']:.3f} | "
+                   f"{reg['theta_max_ss_deg']:.1f} |")
+    out.append("")
+    out.append(f"Random Monterey cuts: the regulator is below both baselines on {cut_wins} of "
+               f"{n_cuts}.")
+    return "\n".join(out) + "\n"
+
+
 def _row(cfg: str, seabed: str, sensor: str, ctrl: str, m: dict[str, Any]) -> dict[str, Any]:
     return {"config": cfg, "seabed": seabed, "sensor": sensor, "controller": ctrl,
             "e_ss_inf": float(m["e_ss_inf"]), "altitude_min": float(m["altitude_min"]),
@@ -94,6 +147,10 @@ def main(argv: list[str] | None = None) -> int:
     rows = run(args.quick)
     md = ("e_ss_inf (m) / minimum altitude (m) over the whole run; window [0.6 t_f, t_f]\n\n"
           + table(rows))
+    if not args.quick:
+        drows = disturbed()
+        rows += drows
+        md += "\nDisturbed scenario, default preset (real_seabed.toml)\n\n" + disturbed_table(drows)
     print(md)
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "sensor_table.md").write_text(md)

@@ -447,7 +447,7 @@ class RangeObserver:
     sigma_min_m: float = 0.05
     floor_sigmas: float = 3.0
     gate_sigmas: float = 5.0
-    pitch_sigma_deg: float = 3.0
+    pitch_sigma_deg: float = 5.0
     direction_sigma_deg: float = 2.0
 
 

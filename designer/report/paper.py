@@ -44,6 +44,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from bottomfollow.designer.config import (
+    DEFAULT_SENSOR,
     TABLE2_K,
     TABLE2_L1,
     TABLE2_L2,
@@ -817,6 +818,59 @@ def table_6dof(cases: dict[str, tuple[Config, Design, Seabed]]
 # ----------------------------------------------------------------- figures
 
 
+def table_sensor(cases: dict[str, tuple[Config, Seabed]], preset: str
+                 ) -> tuple[dict[str, Any], str, dict[str, Verdict]]:
+    """The paper's results with a real echo sounder (``preset``) instead of its altimeter.
+
+    For each case: the regulator through ``bf_step_range`` (designed for the sensor),
+    the same regulator built for the ideal altimeter and fed the raw range
+    (``bf_step``: what the paper's design does with a real sounder), and the two
+    baselines with tilt compensation. Nominal runs, window [600, 1000] s.
+    """
+    data: dict[str, Any] = {}
+    md = [f"## The real echo sounder: `{preset}` instead of the ideal altimeter", "",
+          "Tables 3-4 above use the paper's altimeter (the vertical distance below the "
+          f"vehicle). Here the plant measures with the `{preset}` preset (README, "
+          "\"Sensors\"): a body-fixed beam, its cone, rate, latency and noise. `regulator` "
+          "is designed for it (`bf_step_range`, design notes, item 15); `regulator (range "
+          "as altitude)` is the same design built for the ideal altimeter and fed the raw "
+          "range; `simple` and `pid` get the range times max(0.707, cos(pitch)).", "",
+          "| case | config | controller | e_inf (m) | min altitude (m) | q_ref rms (rad/s) "
+          "| converged |", "|---|---|---|---|---|---|---|"]
+    verdicts: dict[str, Verdict] = {}
+    for name, (base, sb) in cases.items():
+        cfg = dataclasses.replace(base, sensor=dataclasses.replace(base.sensor, preset=preset))
+        before = dataclasses.replace(base, sensor=dataclasses.replace(base.sensor,
+                                                                      preset="ideal"))
+        flown = SimOptions(t_final=T_FINAL, log_dt=None, sensor=preset)
+        runs = {"regulator": simulate(cfg, sb, "regulator", flown, backend="c"),
+                "regulator (range as altitude)": simulate(before, sb, "regulator", flown,
+                                                          backend="c"),
+                "simple": simulate(cfg, sb, "simple", flown, backend="c"),
+                "pid": simulate(cfg, sb, "pid", flown, backend="c")}
+        data[name] = {k: {kk: r.metrics[kk] for kk in ("e_ss_inf", "altitude_min",
+                                                       "q_ref_rms", "converged")}
+                      for k, r in runs.items()}
+        for k, r in runs.items():
+            m = r.metrics
+            md.append(f"| {name} | {config_label(base)} | {k} | {_f(m['e_ss_inf'])} | "
+                      f"{_f(m['altitude_min'], 2)} | {_f(m['q_ref_rms'])} | "
+                      f"{m['converged']} |")
+        reg = data[name]["regulator"]
+        safe = [k for k, v in data[name].items() if v["altitude_min"] >= 1.0]
+        best = min(data[name], key=lambda k: data[name][k]["e_ss_inf"])
+        verdicts[f"sensor_{name}"] = Verdict(
+            reg["altitude_min"] >= 1.0 and best == "regulator",
+            f"{name}: the regulator through bf_step_range "
+            + ("keeps" if reg["altitude_min"] >= 1.0 else "does NOT keep")
+            + f" at least 1 m of altitude ({_f(reg['altitude_min'], 2)} m) and "
+            + ("has" if best == "regulator" else "does NOT have")
+            + f" the smallest e_inf ({_f(reg['e_ss_inf'])} m; smallest: {best}); "
+            f"{len(safe)} of {len(runs)} controllers keep 1 m")
+    md += ["", " ".join(_cap(str(v)) + "." for v in verdicts.values())]
+    return data, "\n".join(md), verdicts
+
+
 def _plt() -> Any:
     import matplotlib
 
@@ -1184,6 +1238,13 @@ def paper_files(runs: int = 100, seed: int = 3,
                                                    real["monterey_flank"])})
     verdicts.update(v)
 
+    say(f"echo sounder ({DEFAULT_SENSOR})")
+    t7, md7, v = table_sensor({"sinusoid": (cfg_s, sb_sin),
+                               "bering": (cfgs["placed"], real["bering"]),
+                               "monterey_flank": (cfgs["placed"], real["monterey_flank"])},
+                              DEFAULT_SENSOR)
+    verdicts.update(v)
+
     say("figures")
     flank = real["monterey_flank"]
     png2, info2, cap2, v2 = fig2(cfg_s, d_s, sb_sin)
@@ -1246,7 +1307,7 @@ def paper_files(runs: int = 100, seed: int = 3,
         "is not available). C simulation core, plant 1 ms / control 10 ms / altimeter "
         f"100 ms, t_f = {T_FINAL:g} s. Total wall time {wall:.1f} s.", "",
         summary, "",
-        md2, "", md3, "", md3b, "", md4, "", md6, "",
+        md2, "", md3, "", md3b, "", md4, "", md6, "", md7, "",
         "## Fig. 2: trajectories on the sinusoid", "",
         "![Fig. 2](fig2_sinusoid_trajectories.png)", "", cap2 + " Agreement with the "
         "paper's Fig. 2 (which shows every trajectory converging to the target line): "
@@ -1273,6 +1334,7 @@ def paper_files(runs: int = 100, seed: int = 3,
     files["report.md"] = report
     files["tables.json"] = json.dumps({
         "table2": t2, "table3": t3, "table3b": t3b, "table4": t4, "table_6dof": t6,
+        "table_sensor": t7,
         "fig2": info2, "fig3": info3,
         "paper_azores": {"table3": PAPER_T3["real"], "table4": PAPER_T4,
                          "note": "the paper's real seabed (Azores) is not available here"},
