@@ -848,6 +848,36 @@ static uint32_t bf_front(bf_controller *c, bf_real depth, int *reinit, bf_real *
     return flags;
 }
 
+/* The innovation gate: a sample deviating by more than gate from the prediction is an
+   outlier, unless in an outage or BF_GATE_MAX_REJECT were rejected in a row. Returns 1
+   (and ages the altitude) when it rejects. */
+static int bf_gate(bf_controller *c, bf_real deviation, bf_real gate)
+{
+    int in_outage = c->alt_age_steps > BF_ALT_OUTAGE_STEPS;
+    if (!in_outage && deviation > gate && c->reject_count < BF_GATE_MAX_REJECT) {
+        c->reject_count = c->reject_count + 1u;
+        bf_age(c);
+        return 1;
+    }
+    return 0;
+}
+
+/* An accepted sample of the seabed depth z (relative to z_ref). */
+static void bf_accept(bf_controller *c, bf_real z)
+{
+    c->z_s_hold = z;
+    c->alt_age_steps = 0u;
+    c->reject_count = 0u;
+    c->outage_active = 0u;
+}
+
+/* No usable sample this period: invalid (fresh) or stale. */
+static uint32_t bf_no_sample(bf_controller *c, int fresh)
+{
+    bf_age(c);
+    return fresh != 0 ? BF_FLAG_ALT_INVALID : BF_FLAG_ALT_STALE;
+}
+
 /* After the seabed channel: the outage behaviour starts once the altitude is too old. */
 static uint32_t bf_outage(bf_controller *c)
 {
@@ -1037,34 +1067,22 @@ int bf_step(bf_controller *c, bf_real depth, bf_real altitude,
     flags = bf_front(c, depth, &reinit, &depth_used);
     /* 3. seabed channel z_s = depth + altitude, held between valid samples;
           innovation gate against the last accepted seabed depth; outage */
-    if (altitude_fresh != 0) {
-        if (bf_alt_ok(altitude)) {
-            bf_real cand = depth_used + altitude;
-            int in_outage = c->alt_age_steps > BF_ALT_OUTAGE_STEPS;
-            bf_real jump = BF_FABS(cand - c->z_s_hold);
-            if (!in_outage && jump > BF_GATE_M && c->reject_count < BF_GATE_MAX_REJECT) {
-                flags |= BF_FLAG_ALT_OUTLIER;
-                c->reject_count = c->reject_count + 1u;
-                bf_age(c);
-            } else {
-                if (in_outage) {
-                    c->eta2[0] = cand;
-                    for (i = 1; i < BF_N_XI; ++i) {
-                        c->eta2[i] = BF_R(0.0);
-                    }
-                }
-                c->z_s_hold = cand;
-                c->alt_age_steps = 0u;
-                c->reject_count = 0u;
-                c->outage_active = 0u;
-            }
+    if (altitude_fresh != 0 && bf_alt_ok(altitude)) {
+        bf_real cand = depth_used + altitude;
+        int in_outage = c->alt_age_steps > BF_ALT_OUTAGE_STEPS;
+        if (bf_gate(c, BF_FABS(cand - c->z_s_hold), BF_GATE_M)) {
+            flags |= BF_FLAG_ALT_OUTLIER;
         } else {
-            flags |= BF_FLAG_ALT_INVALID;
-            bf_age(c);
+            if (in_outage) {
+                c->eta2[0] = cand;
+                for (i = 1; i < BF_N_XI; ++i) {
+                    c->eta2[i] = BF_R(0.0);
+                }
+            }
+            bf_accept(c, cand);
         }
     } else {
-        flags |= BF_FLAG_ALT_STALE;
-        bf_age(c);
+        flags |= bf_no_sample(c, altitude_fresh);
     }
     flags |= bf_outage(c);
     /* 4. seabed observer (11b), backward Euler in innovation form */
@@ -1139,84 +1157,73 @@ int bf_step_range(bf_controller *c, bf_real depth, bf_real range, int range_fres
         bf_spread(c);
     }
     /* 5. a sample: the seabed point its echo came from, the update */
-    if (range_fresh != 0) {
-        if (bf_range_ok(range)) {
-            bf_real lat = BF_DELAY + BF_TWO_OVER_C * range;
-            bf_real kf = lat / BF_DT - BF_R(1.0e-6);
-            uint32_t k = 0u;
-            uint32_t idx;
-            bf_real back, a, sl, phi, d, zpt, nu, s, sig, gp, gate;
-            bf_real h[BF_N_XI];
-            bf_real ph[BF_N_XI];
-            int in_outage = c->alt_age_steps > BF_ALT_OUTAGE_STEPS;
-            if (kf >= (bf_real)(BF_HIST - 1)) {
-                k = (uint32_t)(BF_HIST - 1);
-            } else if (kf > BF_R(0.0)) {
-                k = (uint32_t)kf;
-                if ((bf_real)k < kf) {
-                    k = k + 1u;
-                }
+    if (range_fresh != 0 && bf_range_ok(range)) {
+        bf_real lat = BF_DELAY + BF_TWO_OVER_C * range;
+        bf_real kf = lat / BF_DT - BF_R(1.0e-6);
+        uint32_t k = 0u;
+        uint32_t idx;
+        bf_real back, a, sl, phi, d, zpt, nu, s, sig, gp, gate;
+        bf_real h[BF_N_XI];
+        bf_real ph[BF_N_XI];
+        int in_outage = c->alt_age_steps > BF_ALT_OUTAGE_STEPS;
+        if (kf >= (bf_real)(BF_HIST - 1)) {
+            k = (uint32_t)(BF_HIST - 1);
+        } else if (kf > BF_R(0.0)) {
+            k = (uint32_t)kf;
+            if ((bf_real)k < kf) {
+                k = k + 1u;
             }
-            idx = (head + (uint32_t)BF_HIST - k) % (uint32_t)BF_HIST;
-            back = BF_V_D * (BF_DT * (bf_real)k);  /* travelled since the ping (m) */
-            a = BF_RANGE_VERTICAL ? BF_R(0.0) : c->hist[2 * idx + 1] + BF_MOUNT;
-            /* the slope where the echo answers: at the axis point, then once more at
-               the point that slope predicts (the seabed is curved) */
-            sl = bf_slope(c->eta2, range * BF_SIN(a) - back);
+        }
+        idx = (head + (uint32_t)BF_HIST - k) % (uint32_t)BF_HIST;
+        back = BF_V_D * (BF_DT * (bf_real)k);  /* travelled since the ping (m) */
+        a = BF_RANGE_VERTICAL ? BF_R(0.0) : c->hist[2 * idx + 1] + BF_MOUNT;
+        /* the slope where the echo answers: at the axis point, then once more at
+           the point that slope predicts (the seabed is curved) */
+        sl = bf_slope(c->eta2, range * BF_SIN(a) - back);
+        phi = bf_answer(a, sl);
+        if (BF_HALF_BEAM > BF_R(0.0)) {
+            sl = bf_slope(c->eta2, range * BF_SIN(phi) - back);
             phi = bf_answer(a, sl);
-            if (BF_HALF_BEAM > BF_R(0.0)) {
-                sl = bf_slope(c->eta2, range * BF_SIN(phi) - back);
-                phi = bf_answer(a, sl);
+        }
+        d = range * BF_SIN(phi) - back;
+        zpt = c->hist[2 * idx] + range * BF_COS(phi);
+        bf_row(d, h);
+        nu = zpt;
+        for (i = 0; i < BF_N_XI; ++i) {
+            nu = nu - h[i] * (c->corr_left > 0u ? c->eta2[i] + c->corr[i] : c->eta2[i]);
+        }
+        sig = BF_SIGMA0 + BF_SIGMA_REL * range;
+        gp = range * (BF_FABS(BF_SIN(phi)) + BF_FABS(sl) * BF_COS(phi)) * BF_SIGMA_PITCH;
+        s = sig * sig + gp * gp;
+        for (i = 0; i < BF_N_XI; ++i) {
+            bf_real acc = BF_R(0.0);
+            for (j = 0; j < BF_N_XI; ++j) {
+                acc = acc + c->P[i * BF_N_XI + j] * h[j];
             }
-            d = range * BF_SIN(phi) - back;
-            zpt = c->hist[2 * idx] + range * BF_COS(phi);
-            bf_row(d, h);
-            nu = zpt;
-            for (i = 0; i < BF_N_XI; ++i) {
-                nu = nu - h[i] * (c->corr_left > 0u ? c->eta2[i] + c->corr[i] : c->eta2[i]);
-            }
-            sig = BF_SIGMA0 + BF_SIGMA_REL * range;
-            gp = range * (BF_FABS(BF_SIN(phi)) + BF_FABS(sl) * BF_COS(phi)) * BF_SIGMA_PITCH;
-            s = sig * sig + gp * gp;
-            for (i = 0; i < BF_N_XI; ++i) {
-                bf_real acc = BF_R(0.0);
-                for (j = 0; j < BF_N_XI; ++j) {
-                    acc = acc + c->P[i * BF_N_XI + j] * h[j];
-                }
-                ph[i] = acc;
-                s = s + h[i] * acc;
-            }
-            gate = BF_GATE_SIGMAS * BF_SQRT(s);
-            if (gate < BF_GATE_M) {
-                gate = BF_GATE_M;
-            }
-            if (!in_outage && BF_FABS(nu) > gate && c->reject_count < BF_GATE_MAX_REJECT) {
-                flags |= BF_FLAG_ALT_OUTLIER;
-                c->reject_count = c->reject_count + 1u;
-                bf_age(c);
-            } else {
-                if (in_outage) {
-                    /* re-seed: the seabed as flat at the sample */
-                    c->eta2[0] = zpt;
-                    for (i = 1; i < BF_N_XI; ++i) {
-                        c->eta2[i] = BF_R(0.0);
-                    }
-                    bf_p_reset(c);
-                } else if (!reinit) {
-                    bf_kf_update(c, ph, nu, s);
-                }
-                c->z_s_hold = zpt;
-                c->alt_age_steps = 0u;
-                c->reject_count = 0u;
-                c->outage_active = 0u;
-            }
+            ph[i] = acc;
+            s = s + h[i] * acc;
+        }
+        gate = BF_GATE_SIGMAS * BF_SQRT(s);
+        if (gate < BF_GATE_M) {
+            gate = BF_GATE_M;
+        }
+        if (bf_gate(c, BF_FABS(nu), gate)) {
+            flags |= BF_FLAG_ALT_OUTLIER;
         } else {
-            flags |= BF_FLAG_ALT_INVALID;
-            bf_age(c);
+            if (in_outage) {
+                /* re-seed: the seabed as flat at the sample */
+                c->eta2[0] = zpt;
+                for (i = 1; i < BF_N_XI; ++i) {
+                    c->eta2[i] = BF_R(0.0);
+                }
+                bf_p_reset(c);
+            } else if (!reinit) {
+                bf_kf_update(c, ph, nu, s);
+            }
+            bf_accept(c, zpt);
         }
     } else {
-        flags |= BF_FLAG_ALT_STALE;
-        bf_age(c);
+        flags |= bf_no_sample(c, range_fresh);
     }
     flags |= bf_outage(c);
     if (!reinit && !(bf_bounded(c->eta2, BF_N_XI) && bf_bounded(c->P, BF_N_XI * BF_N_XI)

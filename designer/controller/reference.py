@@ -525,6 +525,27 @@ class ReferenceController:
             reinit = True
         return flags, reinit, (dz if depth_ok else self.eta1[0] - self.h_d)
 
+    def _gate(self, deviation: float, gate: float) -> bool:
+        """The innovation gate (``bf_gate``): True (and the altitude aged) if rejected."""
+        in_outage = self.alt_age_steps > self.outage_steps
+        if (not in_outage) and deviation > gate and self.reject_count < self.gate_max_reject:
+            self.reject_count += 1
+            self._age()
+            return True
+        return False
+
+    def _accept(self, z: float) -> None:
+        """An accepted seabed sample ``z`` (relative to ``z_ref``) (``bf_accept``)."""
+        self.z_s_hold = z
+        self.alt_age_steps = 0
+        self.reject_count = 0
+        self.outage_active = 0
+
+    def _no_sample(self, fresh: int | bool) -> int:
+        """No usable sample: invalid (fresh) or stale (``bf_no_sample``)."""
+        self._age()
+        return int(self.flags["ALT_INVALID"] if fresh else self.flags["ALT_STALE"])
+
     def _outage(self) -> int:
         """The outage behaviour once the altitude is too old (``bf_outage``)."""
         if self.alt_age_steps > self.outage_steps:
@@ -561,29 +582,17 @@ class ReferenceController:
         # 1., 2. depth and the vehicle observer
         flags, reinit, depth_used = self._front(depth)
         # 3. altitude: validity, innovation gate, outage
-        if fresh:
-            if self._alt_ok(altitude):
-                cand = depth_used + altitude
-                in_outage = self.alt_age_steps > self.outage_steps
-                jump = abs(cand - self.z_s_hold)
-                if (not in_outage) and jump > self.gate_m \
-                        and self.reject_count < self.gate_max_reject:
-                    flags |= fl["ALT_OUTLIER"]
-                    self.reject_count += 1
-                    self._age()
-                else:
-                    if in_outage:
-                        self.eta2 = [cand] + [0.0] * (self.n_xi - 1)
-                    self.z_s_hold = cand
-                    self.alt_age_steps = 0
-                    self.reject_count = 0
-                    self.outage_active = 0
+        if fresh and self._alt_ok(altitude):
+            cand = depth_used + altitude
+            in_outage = self.alt_age_steps > self.outage_steps
+            if self._gate(abs(cand - self.z_s_hold), self.gate_m):
+                flags |= fl["ALT_OUTLIER"]
             else:
-                flags |= fl["ALT_INVALID"]
-                self._age()
+                if in_outage:
+                    self.eta2 = [cand] + [0.0] * (self.n_xi - 1)
+                self._accept(cand)
         else:
-            flags |= fl["ALT_STALE"]
-            self._age()
+            flags |= self._no_sample(fresh)
         flags |= self._outage()
         # 4. seabed observer (innovation form of eta2+ = M2 eta2 + m2 z_s)
         if not reinit:
@@ -770,66 +779,55 @@ class ReferenceController:
         if not reinit:
             self._kf_predict()
             self._spread()
-        if fresh:
-            if self._range_ok(rng):
-                lat = self.r_delay + self.r_two_over_c * rng
-                kf = lat / self.dt - 1.0e-6
-                k = 0
-                if kf >= float(self.hist - 1):
-                    k = self.hist - 1
-                elif kf > 0.0:
-                    k = int(kf)
-                    if float(k) < kf:
-                        k = k + 1
-                idx = (head + self.hist - k) % self.hist
-                back = self.V_d * (self.dt * float(k))
-                a = 0.0 if self.r_vertical else self.hist_buf[2 * idx + 1] + self.r_mount
-                sl = self._slope(self.eta2, rng * math.sin(a) - back)
+        if fresh and self._range_ok(rng):
+            lat = self.r_delay + self.r_two_over_c * rng
+            kf = lat / self.dt - 1.0e-6
+            k = 0
+            if kf >= float(self.hist - 1):
+                k = self.hist - 1
+            elif kf > 0.0:
+                k = int(kf)
+                if float(k) < kf:
+                    k = k + 1
+            idx = (head + self.hist - k) % self.hist
+            back = self.V_d * (self.dt * float(k))
+            a = 0.0 if self.r_vertical else self.hist_buf[2 * idx + 1] + self.r_mount
+            sl = self._slope(self.eta2, rng * math.sin(a) - back)
+            phi = self._answer(a, sl)
+            if self.r_half > 0.0:
+                sl = self._slope(self.eta2, rng * math.sin(phi) - back)
                 phi = self._answer(a, sl)
-                if self.r_half > 0.0:
-                    sl = self._slope(self.eta2, rng * math.sin(phi) - back)
-                    phi = self._answer(a, sl)
-                d = rng * math.sin(phi) - back
-                zpt = self.hist_buf[2 * idx] + rng * math.cos(phi)
-                h = self._row(d)
-                nu = zpt
-                for i in range(n):
-                    nu = nu - h[i] * (self.eta2[i] + self.corr[i] if self.corr_left > 0
-                                      else self.eta2[i])
-                sig = self.sigma0 + self.sigma_rel * rng
-                gp = rng * (abs(math.sin(phi)) + abs(sl) * math.cos(phi)) * self.sigma_pitch
-                s = sig * sig + gp * gp
-                ph = [0.0] * n
-                for i in range(n):
-                    acc = 0.0
-                    for j in range(n):
-                        acc = acc + self.P[i * n + j] * h[j]
-                    ph[i] = acc
-                    s = s + h[i] * acc
-                gate = self.gate_sigmas * math.sqrt(s)
-                if gate < self.gate_m:
-                    gate = self.gate_m
-                in_outage = self.alt_age_steps > self.outage_steps
-                if (not in_outage) and abs(nu) > gate \
-                        and self.reject_count < self.gate_max_reject:
-                    flags |= fl["ALT_OUTLIER"]
-                    self.reject_count += 1
-                    self._age()
-                else:
-                    if in_outage:
-                        self._reseed(zpt)
-                    elif not reinit:
-                        self._kf_update(ph, nu, s)
-                    self.z_s_hold = zpt
-                    self.alt_age_steps = 0
-                    self.reject_count = 0
-                    self.outage_active = 0
+            d = rng * math.sin(phi) - back
+            zpt = self.hist_buf[2 * idx] + rng * math.cos(phi)
+            h = self._row(d)
+            nu = zpt
+            for i in range(n):
+                nu = nu - h[i] * (self.eta2[i] + self.corr[i] if self.corr_left > 0
+                                  else self.eta2[i])
+            sig = self.sigma0 + self.sigma_rel * rng
+            gp = rng * (abs(math.sin(phi)) + abs(sl) * math.cos(phi)) * self.sigma_pitch
+            s = sig * sig + gp * gp
+            ph = [0.0] * n
+            for i in range(n):
+                acc = 0.0
+                for j in range(n):
+                    acc = acc + self.P[i * n + j] * h[j]
+                ph[i] = acc
+                s = s + h[i] * acc
+            gate = self.gate_sigmas * math.sqrt(s)
+            if gate < self.gate_m:
+                gate = self.gate_m
+            in_outage = self.alt_age_steps > self.outage_steps
+            if self._gate(abs(nu), gate):
+                flags |= fl["ALT_OUTLIER"]
             else:
-                flags |= fl["ALT_INVALID"]
-                self._age()
+                if in_outage:
+                    self._reseed(zpt)
+                elif not reinit:
+                    self._kf_update(ph, nu, s)
+                self._accept(zpt)
         else:
-            flags |= fl["ALT_STALE"]
-            self._age()
+            flags |= self._no_sample(fresh)
         flags |= self._outage()
         if not reinit and not (self._bounded(self.eta2) and self._bounded(self.P)
                                and (self.corr_left == 0 or self._bounded(self.corr))):
