@@ -316,10 +316,11 @@ DEFAULT_SENSOR = "imagenex852"
 class Sensor:
     """The sensors the design assumes (``[sensor]``): a preset plus overrides.
 
-    Stored for the design (which does not use it yet); the simulator's
-    ``--sensor`` picks the instrument the plant measures with. ``preset`` is
-    one of :data:`SENSOR_PRESETS`; every other key, when given, replaces the
-    preset's value (units and meaning: :class:`designer.sim.sensors.EchoSounder`,
+    The controller's echo-sounder path (``bf_step_range``) is designed for it (mount,
+    beam, latency, noise; design notes, item 15), and ``simulate`` flies it
+    (``--sensor`` replaces the preset). ``preset`` is one of
+    :data:`SENSOR_PRESETS`; every other key, when given, replaces the preset's
+    value (units and meaning: :class:`bottomfollow.designer.instruments.EchoSounder`,
     ``Ahrs`` and ``DepthSensor``; ``pitch_*`` are the AHRS's, ``depth_*`` the
     depth sensor's; ``ahrs = false``: the vehicle has no attitude sensor, the
     controller gets no pitch). ``None``: the preset's value. The default preset
