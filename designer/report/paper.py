@@ -853,7 +853,7 @@ def table_sensor(cases: dict[str, tuple[Config, Seabed]], preset: str
                       for k, r in runs.items()}
         for k, r in runs.items():
             m = r.metrics
-            md.append(f"| {name} | {config_label(base)} | {k} | {_f(m['e_ss_inf'])} | "
+            md.append(f"| {name} ({preset}) | {config_label(base)} | {k} | {_f(m['e_ss_inf'])} | "
                       f"{_f(m['altitude_min'], 2)} | {_f(m['q_ref_rms'])} | "
                       f"{m['converged']} |")
         reg = data[name]["regulator"]
@@ -866,7 +866,8 @@ def table_sensor(cases: dict[str, tuple[Config, Seabed]], preset: str
             + f" at least 1 m of altitude ({_f(reg['altitude_min'], 2)} m) and "
             + ("has" if best == "regulator" else "does NOT have")
             + f" the smallest e_inf ({_f(reg['e_ss_inf'])} m; smallest: {best}); "
-            f"{len(safe)} of {len(runs)} controllers keep 1 m")
+            f"{len(safe)} of {len(runs)} controllers keep 1 m (rule: contact below 1 m of "
+            "altitude at any time of the run; e_inf on the window)")
     md += ["", " ".join(_cap(str(v)) + "." for v in verdicts.values())]
     return data, "\n".join(md), verdicts
 
