@@ -71,6 +71,17 @@ Signals: ``depth`` (m, positive down), ``altitude`` (m above the seabed),
      (theta_env - eta_theta)`` with ``theta_env = theta_max - margin``;
    then ``|q_r| <= q_max``, ``|u_r| <= u_max``; a final guard replaces
    anything still out of range (NaN) by ``q_r = 0``, ``u_r = V_d``.
+
+The echo-sounder path (``bf_init_range`` / ``bf_step_range``, :meth:`init_range`,
+:meth:`step_range`; design notes, item 15) shares steps 1, 2 and 5 to 8 and replaces
+3 and 4: the depth and the pitch used (the AHRS's, else ``eta_theta``) enter a
+history of ``hist`` periods; the exo-state and its covariance are predicted by
+``Phi = exp(S dt)``; a valid range (finite, ``0 < r < range_max``) is dated back by
+its latency, placed at ``d`` ahead and depth ``z_p + r cos(phi)``
+(:mod:`bottomfollow.designer.design.range_observer`), gated at
+``max(gate_m, gate_sigmas sqrt(s))`` and used in a Kalman update whose correction
+is spread over a ping period; the altitude floor acts on ``F eta2`` less
+``floor_sigmas`` standard deviations.
 """
 
 from __future__ import annotations
