@@ -417,10 +417,15 @@ class RangeObserver:
     Attributes
     ----------
     process_gain : float
-        Scale of the process noise: harmonic ``i`` gets the intensity
-        ``process_gain hw_i^2 V_d / T_x`` (m^2/s) on each of its two states, with
-        ``hw_i`` the box half-width of that harmonic: each amplitude may wander by
+        Scale of the process noise of the cosine state of each harmonic pair (the
+        one that carries the seabed's curvature below the vehicle): harmonic ``i``
+        gets the intensity ``process_gain hw_i^2 V_d / T_x`` (m^2/s), ``hw_i`` the
+        box half-width of that harmonic: its amplitude may wander by
         ``sqrt(process_gain)`` times its box over one horizon ``T_x``.
+    slope_process_gain : float
+        The same for the sine state, which carries the seabed's slope below the
+        vehicle (``Omega_i xi_b``): a random walk of the slope, which a Fourier
+        series over ``T_x`` can only follow through this noise.
     mean_process_gain : float
         The same for ``xi_0``, the mean depth, with the altitude ``h_d`` as its scale
         (not the box: the mean depth has to follow the trends a Fourier series over
@@ -444,7 +449,8 @@ class RangeObserver:
     """
 
     process_gain: float = 1.0e-4
-    mean_process_gain: float = 4.0e-2
+    mean_process_gain: float = 1.0e-2
+    slope_process_gain: float = 5.0e-2
     sigma_min_m: float = 0.05
     floor_sigmas: float = 3.0
     gate_sigmas: float = 5.0
@@ -803,8 +809,8 @@ def validate(cfg: Config) -> None:
     if not 0 <= sf.gate_max_reject <= 1000:
         raise ConfigError("safety.gate_max_reject", "must be in [0, 1000]")
     ro = cfg.range_observer
-    for name in ("process_gain", "mean_process_gain", "sigma_min_m", "floor_sigmas", "gate_sigmas",
-                 "pitch_sigma_deg", "direction_sigma_deg"):
+    for name in ("process_gain", "mean_process_gain", "slope_process_gain", "sigma_min_m",
+                 "floor_sigmas", "gate_sigmas", "pitch_sigma_deg", "direction_sigma_deg"):
         _positive(f"range_observer.{name}", getattr(ro, name))
 
 

@@ -469,7 +469,7 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
         d["gains"]["L2_poles"] = [observer_scale * p for p in _poles_for(base, n) or ()]
     # the echo-sounder path's Kalman observer: its bandwidth goes as the square root of
     # the process noise, so the same factor on the bandwidth is its square on the gains
-    for key in ("process_gain", "mean_process_gain"):
+    for key in ("process_gain", "mean_process_gain", "slope_process_gain"):
         d["range_observer"][key] = float(d["range_observer"][key]) * observer_scale ** 2
     d["exo"].update(N=n, T_x=float(cand.T_x), amplitude=float(cand.amplitude))
     d["collocation"]["half_width"] = float(cand.half_width)

@@ -22,14 +22,15 @@ that row:
   ``k = P H^T / s``, ``xi <- xi + k nu``, ``P <- P - s k k^T``.
 
 The process noise ``Q`` comes from the seabed the design covers (each harmonic
-amplitude may wander by a fraction of its box over one horizon, the mean depth by a
-fraction of the altitude, :class:`~bottomfollow.designer.config.RangeObserver`), the
-measurement noise from the sensor's figures, so neither gain is placed by hand and
-altimeter noise is weighed against the seabed it can hide. A wide beam answers first
-from the point of the cone nearest to the vehicle: over a locally plane seabed of
-slope ``s = dz_s/dx`` the normal ``-atan(s)`` clamped to the cone; the filter's own
-slope estimate at the axis point gives it. Left over: side-lobe echoes over steep
-slopes (not predicted: a mispredicted lobe misplaces the echo by metres; the
+amplitude may wander by a fraction of its box over one horizon, the state that
+carries the slope below the vehicle and the mean depth, with the altitude as its
+scale, by gains of their own, :class:`~bottomfollow.designer.config.RangeObserver`),
+the measurement noise from the sensor's figures, so neither gain is placed by hand
+and altimeter noise is weighed against the seabed it can hide. A wide beam answers
+first from the point of the cone nearest to the vehicle: over a locally plane seabed
+of slope ``s = dz_s/dx`` the normal ``-atan(s)`` clamped to the cone; the filter's
+own slope estimate at the axis point gives it. Left over: side-lobe echoes over
+steep slopes (not predicted: a mispredicted lobe misplaces the echo by metres; the
 innovation gate takes them as outliers), the curvature of the seabed across the
 footprint (the nearest point of a curved seabed is not that of its tangent plane)
 and the error of the slope estimate, both of second order in the beam width; the
@@ -100,11 +101,12 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     hw = float(cfg.half_width)
     rate = V_d / T_x  # horizons per second (1/s)
     h = float(cfg.mission.h_d)
-    q_dt = [ro.mean_process_gain * h * h * rate * dt]
+    q_dt = [ro.mean_process_gain * h * h * rate * dt]  # the mean depth, scale h_d
     p0 = [float(cfg.exo.amplitude) ** 2]
     for i in range(N):
         hw_i = hw / (i + 1)
-        q_dt += [ro.process_gain * hw_i * hw_i * rate * dt] * 2
+        q_dt += [ro.process_gain * hw_i * hw_i * rate * dt,
+                 ro.slope_process_gain * hw_i * hw_i * rate * dt]
         p0 += [hw_i * hw_i] * 2
     pencil = e.n_rays == 1
     # the direction the echo is placed with: the observer's pitch estimate without
