@@ -11,7 +11,9 @@ Prints a markdown table of ``e_ss_inf`` (m) / minimum altitude (m) per run, and 
 second one for the disturbed scenario (``Scenario.from_config``) with the default
 preset: Bering, the Monterey flank and 16 random Monterey cuts (as ``bottomfollow
 paper``: 600 m, seed 5, starting 5 m above the target), with ``q_ref_rms`` and the
-pitch on the window; writes them with the raw figures to
+pitch on the window, and, nominal, the regulator's lowest altitude and largest pitch
+over the same cuts with every preset with and without an AHRS; writes them with the
+raw figures to
 ``benchmarks/results/sensor_table.{md,json}``. ``--quick``: the sinusoid and Bering
 only, 600 s, no disturbed table.
 """
@@ -26,6 +28,7 @@ from typing import Any
 
 from bottomfollow.designer.cli.sim import with_sensor
 from bottomfollow.designer.config import DEFAULT_SENSOR, load_config
+from bottomfollow.designer.design import run_design
 from bottomfollow.designer.instruments import from_config
 from bottomfollow.designer.seabed.catalogue import bathymetry_dir
 from bottomfollow.designer.seabed.grid import load_grid, random_transects
@@ -90,6 +93,32 @@ def disturbed(count: int = 16) -> list[dict[str, Any]]:
     return rows
 
 
+def cut_safety(count: int = 16) -> str:
+    """Nominal runs of the regulator over the random Monterey cuts, every preset with and
+    without an AHRS: the lowest altitude and the largest pitch (markdown)."""
+    base = load_config("real_seabed")
+    grid = load_grid(bathymetry_dir() / "monterey_canyon_grid.npz")
+    cuts = random_transects(grid, count, 600.0, 5)
+    out = [f"| preset | AHRS | lowest altitude over {count} cuts (m) | largest pitch (deg) |",
+           "|---|---|---|---|"]
+    for preset in PRESETS:
+        for ahrs in (True, False):
+            cfg = with_sensor(base, preset, no_ahrs=not ahrs)
+            d = run_design(cfg)
+            alt, pitch = [], []
+            for sb in cuts:
+                z0 = float(sb.depth_at(0.0)) - cfg.mission.h_d - 5.0
+                m = simulate(cfg, sb, "regulator", SimOptions(t_final=1000.0, log_dt=None,
+                                                              sensor=None, z0=z0),
+                             design=d).metrics
+                alt.append(float(m["altitude_min"]))
+                pitch.append(float(m["theta_max_deg"]))
+            out.append(f"| {preset} | {'yes' if ahrs else 'no'} | {min(alt):.2f} | "
+                       f"{max(pitch):.1f} |")
+            print(out[-1], flush=True)
+    return "\n".join(out) + "\n"
+
+
 def disturbed_table(rows: list[dict[str, Any]]) -> str:
     """Markdown, a line per seabed, and the win count over the random cuts."""
     out = ["| seabed | regulator | simple | pid | regulator wins both | q_ref_rms reg / pid "
@@ -151,6 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         drows = disturbed()
         rows += drows
         md += "\nDisturbed scenario, default preset (real_seabed.toml)\n\n" + disturbed_table(drows)
+        md += "\nRegulator, nominal, random Monterey cuts\n\n" + cut_safety()
     print(md)
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "sensor_table.md").write_text(md)
