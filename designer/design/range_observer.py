@@ -145,16 +145,17 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     }
 
 
-def steady_gain(cfg: Config, S: np.ndarray, F: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
+def steady_gain(rp: dict[str, Any], F: np.ndarray, h_d: float, dt: float
+                ) -> tuple[np.ndarray, float]:
     """The steady-state Kalman gain of the echo-sounder path over one ping period, for a
-    vertical echo from level flight at ``h_d`` (``H = F``): the gain ``k`` and the period
-    ``T`` (s); ``k / T`` is the continuous-time gain it acts like."""
-    rp = range_params(cfg, S, dt)
+    vertical echo from level flight at ``h_d`` (m) (``H = F``), with the constants ``rp``
+    of :func:`range_params`: the gain ``k`` and the period ``T`` (s); ``k / T`` is the
+    continuous-time gain it acts like."""
     n_ping = int(rp["spread"])
     T = n_ping * dt
     Phi_T = np.linalg.matrix_power(np.asarray(rp["Phi"]), n_ping)
     Q_T = np.diag(rp["q_dt"]) * n_ping
-    sigma = rp["sigma0"] + rp["sigma_rel"] * float(cfg.mission.h_d)
+    sigma = rp["sigma0"] + rp["sigma_rel"] * float(h_d)
     Fm = np.asarray(F, dtype=float).reshape(1, -1)
     P = scipy.linalg.solve_discrete_are(Phi_T.T, Fm.T, Q_T, np.array([[sigma * sigma]]))
     k = (P @ Fm.T / float((Fm @ P @ Fm.T)[0, 0] + sigma * sigma)).ravel()
@@ -208,9 +209,9 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
     l1 = np.asarray(gains.L1, dtype=float)[:, 0].reshape(3, 1)
     l2 = np.asarray(gains.L2, dtype=float)[:, 1].reshape(n, 1)
     dt = float(cfg.sampling.dt_control)
-    k, T = steady_gain(cfg, S, F.ravel(), dt)
     rp = range_params(cfg, S, dt)
     h = float(cfg.mission.h_d)
+    k, T = steady_gain(rp, F.ravel(), h, dt)
     mu = float(rp["mount"])
     lq = np.hstack([K, Gam - K @ Pi])  # q = K eta1 + (Gamma - K Pi) eta2
 

@@ -109,9 +109,10 @@ def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions
         if not o.log_dt > 0:
             raise ConfigError("log_dt", f"must be > 0, got {o.log_dt!r}")
         log_every = max(1, int(round(o.log_dt / s.dt_control)))
-    sensors = sns.from_config(cfg) if o.sensor is None else sns.resolve(o.sensor)
+    designed_for = sns.from_config(cfg)  # the instrument the controller is built for
+    sensors = designed_for if o.sensor is None else sns.resolve(o.sensor)
     sn = sns.pack(sensors, s.dt_control, s.dt_altimeter)
-    if sns.from_config(cfg).echo.vertical:
+    if designed_for.echo.vertical:
         sn["reg_range"] = 0.0  # firmware built for an ideal altimeter calls bf_step
     n_alt = int(sn["n_alt"])
     rng = np.random.default_rng(o.seed)
