@@ -446,6 +446,17 @@ class RangeObserver:
     direction_sigma_deg : float
         The same with an AHRS (at least the AHRS's noise and bias): the error of the
         answering-direction model itself.
+    speed_sigma : float
+        Initial standard deviation (-) of the speed-scale state ``delta``: the seabed
+        passes below the vehicle at ``V_d (1 + delta)``, not at ``V_d`` (the vehicle's
+        ground speed differs from ``V_d`` by the error of its heave estimate times
+        ``sin theta``; no DVL measures it). ``delta`` is estimated with the exo-state
+        (an extended Kalman filter), so a phase drift of the seabed model does not
+        leave a lag. 0 with ``speed_process_gain = 0``: no such state.
+    speed_process_gain : float
+        Variance (-) by which ``delta`` may wander over one horizon ``T_x``.
+    speed_max : float
+        Bound of ``|delta|`` (-).
     """
 
     process_gain: float = 1.0e-4
@@ -456,6 +467,9 @@ class RangeObserver:
     gate_sigmas: float = 5.0
     pitch_sigma_deg: float = 5.0
     direction_sigma_deg: float = 2.0
+    speed_sigma: float = 0.01
+    speed_process_gain: float = 1.0e-7
+    speed_max: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -812,6 +826,12 @@ def validate(cfg: Config) -> None:
     for name in ("process_gain", "mean_process_gain", "slope_process_gain", "sigma_min_m",
                  "floor_sigmas", "gate_sigmas", "pitch_sigma_deg", "direction_sigma_deg"):
         _positive(f"range_observer.{name}", getattr(ro, name))
+    for name in ("speed_sigma", "speed_process_gain"):
+        if not 0.0 <= getattr(ro, name) <= 1.0:
+            raise ConfigError(f"range_observer.{name}", "must be in [0, 1], got "
+                              f"{getattr(ro, name):g}")
+    if not 0.0 < ro.speed_max <= 0.5:
+        raise ConfigError("range_observer.speed_max", f"must be in (0, 0.5], got {ro.speed_max:g}")
 
 
 def default_config() -> Config:

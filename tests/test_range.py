@@ -220,3 +220,58 @@ def test_unknown_sensor_option_is_exit_2() -> None:
                           "sinusoid", "--sensor", "sonar9000"], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 2 and "--sensor" in out.stderr and "imagenex852" in out.stderr
+
+
+def _speed_run(speed: bool, t_final: float = 700.0) -> tuple[ReferenceController, float]:
+    """Level flight over ``z_s = 46 + 1.5 sin(2 pi x / T_x)`` passed 3 % faster than
+    ``V_d``, a vertical pencil beam, a filter with almost no process noise: the largest
+    seabed-estimate error over the last 100 s (m)."""
+    cfg = dataclasses.replace(default_config(), name="rng_speed",
+                              sensor=Sensor(preset="imagenex852", n_rays=1))
+    ro = dataclasses.replace(cfg.range_observer, process_gain=1e-6, slope_process_gain=1e-6,
+                             mean_process_gain=1e-6)
+    if not speed:
+        ro = dataclasses.replace(ro, speed_sigma=0.0, speed_process_gain=0.0)
+    p = controller_params(run_design(dataclasses.replace(cfg, range_observer=ro)))
+    ref = ReferenceController(p)
+    dt, V_d, n_ping = float(p["dt"]), float(p["V_d"]), int(p["range"]["spread"])
+    T_x, depth = cfg.exo.T_x, 40.0
+
+    def z_s(x: float) -> float:
+        return 46.0 + 1.5 * math.sin(2.0 * math.pi * x / T_x)
+
+    ref.init_range(depth, z_s(0.0) - depth, 0.0)
+    worst = 0.0
+    for k in range(int(t_final / dt)):
+        x = 1.03 * V_d * k * dt
+        ref.step_range(depth, z_s(x) - depth, int(k % n_ping == 0), 0.0)
+        if k * dt > t_final - 100.0:
+            worst = max(worst, abs(ref.seabed_estimate() - z_s(x)))
+    return ref, worst
+
+
+def test_speed_scale_state_finds_the_ground_speed() -> None:
+    """The extended Kalman filter's speed scale converges to the true 3 % and removes the
+    lag of the seabed estimate; without it the same filter lags (design notes, item 15)."""
+    ref, err = _speed_run(True)
+    assert ref.spd == pytest.approx(0.03, abs=1e-3)
+    assert 0.0 <= ref.p_ss < 1e-5
+    ref_off, err_off = _speed_run(False)
+    assert ref_off.spd == 0.0 and ref_off.p_ss == 0.0
+    assert err < 5e-3 < 0.05 < err_off
+
+
+@pytest.mark.parametrize(("line", "field"), [
+    ("speed_sigma = -0.1", "range_observer.speed_sigma"),
+    ("speed_process_gain = 2.0", "range_observer.speed_process_gain"),
+    ("speed_max = 0.0", "range_observer.speed_max"),
+    ("process_gain = 0.0", "range_observer.process_gain"),
+])
+def test_bad_range_observer_config_is_exit_2(line: str, field: str, tmp_path: Path) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(f"[range_observer]\n{line}\n")
+    out = subprocess.run([sys.executable, "-m", "bottomfollow", "design", str(cfg), "--out",
+                          str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and field in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()

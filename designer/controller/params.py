@@ -44,6 +44,10 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
     ("corr", "bf_real", "n_xi",
      "bf_step_range: Kalman correction still to apply, spread over a ping period (m)"),
     ("corr_left", "uint32_t", None, "bf_step_range: control periods left to spread corr over"),
+    ("spd", "bf_real", None,
+     "bf_step_range: speed scale delta, the seabed passes at V_d (1 + delta) (-)"),
+    ("p_xs", "bf_real", "n_xi", "bf_step_range: covariance of the exo-state and delta (m)"),
+    ("p_ss", "bf_real", None, "bf_step_range: variance of delta (-)"),
 )
 
 #: C dimension of each symbolic length of :data:`STATE_MEMBERS`.
@@ -57,7 +61,7 @@ def member_length(n: int | str | None, n_xi: int, hist: int) -> int:
     return {"n_xi": n_xi, "n_xi2": n_xi * n_xi, "hist2": 2 * hist}.get(str(n), None) or int(n)
 
 #: Schema version of :func:`controller_params`.
-PARAMS_SCHEMA = 2
+PARAMS_SCHEMA = 3
 #: Bound (deg) of the pitch estimate (at least ``limits.theta_max_deg``).
 THETA_EST_MAX_DEG = 80.0
 #: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.

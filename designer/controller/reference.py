@@ -362,6 +362,15 @@ class ReferenceController:
         self.corr = [0.0] * self.n_xi
         self.corr_left = 0
         self.sigma_pitch = float(r["sigma_pitch"])
+        self.rot_dt = [float(v) for v in r["rot_dt"]]
+        self.speed_p0 = float(r["speed_p0"])
+        self.speed_q_dt = float(r["speed_q_dt"])
+        self.speed_max = float(r["speed_max"])
+        self.r_lobe = float(r["sidelobe"])
+        self.lobe_reach = float(r["lobe_reach"])
+        self.spd = 0.0
+        self.p_xs = [0.0] * self.n_xi
+        self.p_ss = 0.0
 
         self.P = [0.0] * (self.n_xi * self.n_xi)
         self.hist_buf = [0.0] * (2 * self.hist)
@@ -429,6 +438,9 @@ class ReferenceController:
             "hist_head": self.hist_head,
             "corr": list(self.corr),
             "corr_left": self.corr_left,
+            "spd": self.spd,
+            "p_xs": list(self.p_xs),
+            "p_ss": self.p_ss,
         }
 
     def restore(self, snap: dict[str, Any]) -> None:
@@ -452,6 +464,9 @@ class ReferenceController:
         self.hist_head = int(snap["hist_head"])
         self.corr = [float(v) for v in snap["corr"]]
         self.corr_left = int(snap["corr_left"])
+        self.spd = float(snap["spd"])
+        self.p_xs = [float(v) for v in snap["p_xs"]]
+        self.p_ss = float(snap["p_ss"])
         if len(self.P) != self.n_xi * self.n_xi or len(self.hist_buf) != 2 * self.hist:
             raise ValueError("snapshot has the wrong covariance or history dimensions")
 
@@ -469,6 +484,7 @@ class ReferenceController:
         self.reject_count = 0
         self.outage_active = 0
         self.z_hold = self.eta1[0]
+        self.spd = 0.0
         self._p_reset()
         self.hist_buf = [self.eta1[0] - self.h_d, 0.0] * self.hist
         self.hist_head = 0
@@ -664,24 +680,37 @@ class ReferenceController:
         return sl
 
     def _kf_predict(self) -> None:
-        """``xi <- Phi xi``, ``P <- Phi P Phi^T + Q dt`` (``bf_kf_predict``)."""
+        """``xi <- Phi (I + delta dt S) xi`` and the covariance of ``(xi, delta)``, ``g =
+        dt S Phi xi`` its Jacobian in ``delta`` (``bf_kf_predict``)."""
         n = self.n_xi
         Phi, P = self.Phi, self.P
         x = [0.0] * n
         y = [0.0] * n
+        g = [0.0] * n
+        c = [0.0] * n
         pending = self.corr_left > 0
         for i in range(n):
             acc = 0.0
             acd = 0.0
+            acp = 0.0
             for j in range(n):
                 acc = acc + Phi[i][j] * self.eta2[j]
+                acp = acp + Phi[i][j] * self.p_xs[j]
                 if pending:
                     acd = acd + Phi[i][j] * self.corr[j]
             x[i] = acc
             y[i] = acd
+            c[i] = acp
+        for i, w in enumerate(self.rot_dt):
+            a, b = 1 + 2 * i, 2 + 2 * i
+            g[a] = w * x[b]
+            g[b] = -(w * x[a])
+            ya = y[a]
+            y[a] = ya + self.spd * (w * y[b])
+            y[b] = y[b] - self.spd * (w * ya)
         t = [[0.0] * n for _ in range(n)]
         for i in range(n):
-            self.eta2[i] = x[i]
+            self.eta2[i] = x[i] + self.spd * g[i]
             if pending:
                 self.corr[i] = y[i]
             for j in range(n):
@@ -689,6 +718,7 @@ class ReferenceController:
                 for k in range(n):
                     acc = acc + Phi[i][k] * P[k * n + j]
                 t[i][j] = acc
+        pss = self.p_ss
         for i in range(n):
             for j in range(i, n):
                 acc = 0.0
@@ -696,11 +726,14 @@ class ReferenceController:
                     acc = acc + t[i][k] * Phi[j][k]
                 if i == j:
                     acc = acc + self.q_dt[i]
+                acc = acc + (c[i] * g[j] + g[i] * c[j]) + pss * (g[i] * g[j])
                 P[i * n + j] = acc
                 P[j * n + i] = acc
+            self.p_xs[i] = c[i] + pss * g[i]
+        self.p_ss = pss + self.speed_q_dt
 
-    def _kf_update(self, ph: list[float], nu: float, s: float) -> None:
-        """The Kalman update (``bf_kf_update``)."""
+    def _kf_update(self, ph: list[float], pd: float, nu: float, s: float) -> None:
+        """The Kalman update, ``pd = p_xs . H`` (``bf_kf_update``)."""
         n = self.n_xi
         P = self.P
         k = [0.0] * n
@@ -708,6 +741,13 @@ class ReferenceController:
             k[i] = ph[i] / s
             self.corr[i] = (self.corr[i] if self.corr_left > 0 else 0.0) + k[i] * nu
         self.corr_left = self.spread
+        ks = pd / s
+        sp = self.spd + ks * nu
+        if sp > self.speed_max:
+            sp = self.speed_max
+        if sp < -self.speed_max:
+            sp = -self.speed_max
+        self.spd = sp
         for i in range(n):
             for j in range(i, n):
                 v = P[i * n + j] - ph[i] * k[j]
@@ -715,6 +755,9 @@ class ReferenceController:
                     v = self.p_min
                 P[i * n + j] = v
                 P[j * n + i] = v
+            self.p_xs[i] = self.p_xs[i] - ph[i] * ks
+        v = self.p_ss - pd * ks
+        self.p_ss = v if v >= 0.0 else 0.0
 
     def _p_reset(self) -> None:
         """``P = diag(P0)``, no correction pending (``bf_p_reset``)."""
@@ -722,6 +765,8 @@ class ReferenceController:
         self.P = [0.0] * (n * n)
         for i in range(n):
             self.P[i * n + i] = self.p0[i]
+        self.p_xs = [0.0] * n
+        self.p_ss = self.speed_p0
         self.corr_left = 0  # corr is read only while corr_left > 0
 
     def _spread(self) -> None:
@@ -801,7 +846,7 @@ class ReferenceController:
                 if float(k) < kf:
                     k = k + 1
             idx = (head + self.hist - k) % self.hist
-            back = self.V_d * (self.dt * float(k))
+            back = (self.V_d + self.V_d * self.spd) * (self.dt * float(k))
             a = 0.0 if self.r_vertical else self.hist_buf[2 * idx + 1] + self.r_mount
             sl = self._slope(self.eta2, rng * math.sin(a) - back)
             phi = self._answer(a, sl)
@@ -817,14 +862,25 @@ class ReferenceController:
                                   else self.eta2[i])
             sig = self.sigma0 + self.sigma_rel * rng
             gp = rng * (abs(math.sin(phi)) + abs(sl) * math.cos(phi)) * self.sigma_pitch
-            s = sig * sig + gp * gp
+            lob = 0.0
+            if self.r_lobe > 0.0:
+                for psi in (a - self.r_lobe, a + self.r_lobe):
+                    nrm = -math.atan(self._slope(self.eta2, rng * math.sin(psi) - back))
+                    if abs(psi - nrm) <= self.lobe_reach:
+                        dz = rng * (math.cos(psi) - math.cos(phi)) \
+                            - sl * (rng * (math.sin(psi) - math.sin(phi)))
+                        if abs(dz) > lob:
+                            lob = abs(dz)
+            s = sig * sig + gp * gp + lob * lob
             ph = [0.0] * n
+            pd = 0.0
             for i in range(n):
                 acc = 0.0
                 for j in range(n):
                     acc = acc + self.P[i * n + j] * h[j]
                 ph[i] = acc
                 s = s + h[i] * acc
+                pd = pd + self.p_xs[i] * h[i]
             gate = self.gate_sigmas * math.sqrt(s)
             if gate < self.gate_m:
                 gate = self.gate_m
@@ -835,12 +891,14 @@ class ReferenceController:
                 if in_outage:
                     self._reseed(zpt)
                 elif not reinit:
-                    self._kf_update(ph, nu, s)
+                    self._kf_update(ph, pd, nu, s)
                 self._accept(zpt)
         else:
             flags |= self._no_sample(fresh)
         flags |= self._outage()
         if not reinit and not (self._bounded(self.eta2) and self._bounded(self.P)
+                               and self._bounded(self.p_xs)
+                               and self._bounded([self.p_ss, self.spd])
                                and (self.corr_left == 0 or self._bounded(self.corr))):
             reinit = True
         return self._back(flags, reinit, True)
@@ -873,11 +931,11 @@ class ReferenceController:
                 var = var + self.F[i] * acc
                 fe = fe + self.F[i] * self.eta2[i]
             zf = fe - self.floor_sigmas * math.sqrt(var if var > 0.0 else 0.0)
-        u, q, flags = self._law(flags, zf)
+        u, q, flags = self._law(flags, zf, kf)
         self.q_prev = q
         return u, q, flags
 
-    def _law(self, flags: int, zf: float) -> tuple[float, float, int]:
+    def _law(self, flags: int, zf: float, kf: bool) -> tuple[float, float, int]:
         fl = self.flags
         eta1 = self.eta1
         eta2 = self.eta2
@@ -890,10 +948,11 @@ class ReferenceController:
                 pz = pz + self.F[i] * eta2[i]
             pw, pth, alpha, clamped = self.table(eta2[1:])
             if clamped:
-                # off the table the regulator mappings do not hold: the
-                # simpler law of Section 5 on the measured seabed depth
                 flags |= fl["TABLE_CLAMPED"]
-                pz, pw, pth, alpha = self.z_s_hold, 0.0, 0.0, 0.0
+                if not kf:
+                    # off the table the regulator mappings do not hold: the
+                    # simpler law of Section 5 on the measured seabed depth
+                    pz, pw, pth, alpha = self.z_s_hold, 0.0, 0.0, 0.0
         K = self.K
         ez = eta1[0] - pz
         if ez > self.e_max:

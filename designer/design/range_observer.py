@@ -29,13 +29,18 @@ the measurement noise from the sensor's figures, so neither gain is placed by ha
 and altimeter noise is weighed against the seabed it can hide. A wide beam answers
 first from the point of the cone nearest to the vehicle: over a locally plane seabed
 of slope ``s = dz_s/dx`` the normal ``-atan(s)`` clamped to the cone; the filter's
-own slope estimate at the axis point gives it. Left over: side-lobe echoes over
-steep slopes (not predicted: a mispredicted lobe misplaces the echo by metres; the
-innovation gate takes them as outliers), the curvature of the seabed across the
-footprint (the nearest point of a curved seabed is not that of its tangent plane)
-and the error of the slope estimate, both of second order in the beam width; the
-pitch error adds ``r (|sin phi| + |s| cos phi) sigma_theta`` to the range noise the
-filter assumes.
+own slope estimate at the axis point gives it. The pitch error adds
+``r (|sin phi| + |s| cos phi) sigma_theta`` to the range noise the filter assumes.
+
+Two more terms (design notes, item 15): the speed scale ``delta`` (the seabed passes
+at ``V_d (1 + delta)``; the ground speed differs from ``V_d`` by the heave estimate's
+error times ``sin theta``) is a state of the filter, an extended Kalman filter with
+``xi <- Phi (I + delta dt S) xi``; and a side-lobe echo, not predicted (a
+mispredicted lobe misplaces the echo by metres), adds the misplacement it would
+have to the sample's variance wherever a lobe may be heard. Left over: the curvature
+of the seabed across the footprint (the nearest point of a curved seabed is not that
+of its tangent plane) and the error of the slope estimate, both of second order in
+the beam width.
 
 This module computes the constants (plain data, from the design's ``[sensor]``
 and ``[range_observer]``); :mod:`bottomfollow.designer.controller.reference` and
@@ -80,7 +85,12 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         nested lists), ``q_dt`` (diagonal of ``Q dt``, m^2), ``p0`` (diagonal of the
         initial covariance, m^2), ``Omega`` (harmonic wavenumbers, rad/m),
         ``sigma0`` (m), ``sigma_rel`` (-), ``floor_sigmas``, ``gate_sigmas``,
-        ``sigma_pitch`` (rad: the pitch the echo is placed with).
+        ``sigma_pitch`` (rad: the pitch the echo is placed with), ``rot_dt``
+        (``Omega_i V_d dt``, rad: the blocks of ``dt S``), ``speed_p0`` and
+        ``speed_q_dt`` (initial variance and process noise per period of the speed
+        scale ``delta``, -), ``speed_max`` (bound of ``|delta|``), ``sidelobe``
+        (rad; 0: none) and ``lobe_reach`` (rad: a lobe may answer within it of the
+        seabed normal).
     """
     sensors = from_config(cfg)
     e = sensors.echo
@@ -140,8 +150,17 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         "floor_sigmas": float(ro.floor_sigmas),
         "gate_sigmas": float(ro.gate_sigmas),
         "sigma_pitch": sigma_pitch,
-
         "p_min": P_MIN,
+        # speed scale delta (design notes, item 15): exp(S dt (1 + delta)) ~ Phi (I + delta dt S)
+        "rot_dt": [float(S[1 + 2 * i, 2 + 2 * i]) * dt for i in range(N)],
+        "speed_p0": float(ro.speed_sigma) ** 2,
+        "speed_q_dt": float(ro.speed_process_gain) * rate * dt,
+        "speed_max": float(ro.speed_max),
+        # side lobes (none: 0): an echo the lobe at the axis +/- sidelobe may give when
+        # the seabed normal is within lobe_reach of it; not predicted, its misplacement
+        # is added to the sample's variance
+        "sidelobe": 0.0 if e.vertical else math.radians(e.sidelobe_deg),
+        "lobe_reach": math.radians(e.sidelobe_incidence_deg) + 3.0 * sigma_pitch,
     }
 
 
