@@ -457,6 +457,11 @@ class RangeObserver:
         Variance (-) by which ``delta`` may wander over one horizon ``T_x``.
     speed_max : float
         Bound of ``|delta|`` (-).
+    harmonic_damping : float
+        Rate (per horizon ``T_x``, -) at which the filter's harmonic states revert to
+        zero: the seabed's harmonics as a stationary process around the mean depth,
+        so that a trend is taken by the mean and not by a harmonic pair growing
+        beyond the box with the mean cancelling it. 0: the exo-system's rotation.
     """
 
     process_gain: float = 1.0e-4
@@ -470,6 +475,7 @@ class RangeObserver:
     speed_sigma: float = 0.01
     speed_process_gain: float = 1.0e-7
     speed_max: float = 0.1
+    harmonic_damping: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -830,6 +836,9 @@ def validate(cfg: Config) -> None:
         if not 0.0 <= getattr(ro, name) <= 1.0:
             raise ConfigError(f"range_observer.{name}", "must be in [0, 1], got "
                               f"{getattr(ro, name):g}")
+    if not 0.0 <= ro.harmonic_damping <= 100.0:
+        raise ConfigError("range_observer.harmonic_damping",
+                          f"must be in [0, 100], got {ro.harmonic_damping:g}")
     if not 0.0 < ro.speed_max <= 0.5:
         raise ConfigError("range_observer.speed_max", f"must be in (0, 0.5], got {ro.speed_max:g}")
 

@@ -99,17 +99,20 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     V_d = float(cfg.mission.V_d)
     T_x = float(cfg.exo.T_x)
     Omega = [2.0 * math.pi * (i + 1) / T_x for i in range(N)]
+    ro = cfg.range_observer
+    hw = float(cfg.half_width)
+    rate = V_d / T_x  # horizons per second (1/s)
+    # the filter's harmonics revert to zero at harmonic_damping per horizon (a
+    # stationary seabed spectrum), the exo-system's own rotation otherwise
+    rho = math.exp(-float(ro.harmonic_damping) * rate * dt)
     Phi = np.eye(n)
     for i in range(N):
         a, b = 1 + 2 * i, 2 + 2 * i
         w = float(S[a, b]) * dt
-        Phi[a, a] = math.cos(w)
-        Phi[a, b] = math.sin(w)
-        Phi[b, a] = -math.sin(w)
-        Phi[b, b] = math.cos(w)
-    ro = cfg.range_observer
-    hw = float(cfg.half_width)
-    rate = V_d / T_x  # horizons per second (1/s)
+        Phi[a, a] = rho * math.cos(w)
+        Phi[a, b] = rho * math.sin(w)
+        Phi[b, a] = -(rho * math.sin(w))
+        Phi[b, b] = rho * math.cos(w)
     h = float(cfg.mission.h_d)
     q_dt = [ro.mean_process_gain * h * h * rate * dt]  # the mean depth, scale h_d
     p0 = [float(cfg.exo.amplitude) ** 2]
