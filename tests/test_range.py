@@ -66,8 +66,17 @@ def test_measurement_row_is_the_rotated_exo_output() -> None:
         h = 1e-5
         num = (np.asarray(ref._row(d + h)) @ xi - np.asarray(ref._row(d - h)) @ xi) / (2 * h)
         assert ref._slope(list(xi), d) == pytest.approx(num, rel=1e-6, abs=1e-9)
+    # Phi = exp(S dt) with the harmonic blocks damped by exp(-harmonic_damping dt V_d / T_x)
+    dt = cfg.sampling.dt_control
     phi = np.asarray(controller_params(run_design(cfg))["range"]["Phi"])
-    assert np.allclose(phi, expm(np.asarray(model.S) * cfg.sampling.dt_control), atol=1e-15)
+    rho = math.exp(-cfg.range_observer.harmonic_damping * dt * cfg.mission.V_d / cfg.exo.T_x)
+    damp = np.diag([1.0] + [rho] * (phi.shape[0] - 1))
+    assert rho < 1.0
+    assert np.allclose(phi, damp @ expm(np.asarray(model.S) * dt), atol=1e-15)
+    undamped = dataclasses.replace(cfg, range_observer=dataclasses.replace(
+        cfg.range_observer, harmonic_damping=0.0))
+    phi0 = np.asarray(controller_params(run_design(undamped))["range"]["Phi"])
+    assert np.allclose(phi0, expm(np.asarray(model.S) * dt), atol=1e-15)
 
 
 def test_flat_seabed_pencil_beam_places_the_echo(designs: dict[str, Design]) -> None:
@@ -160,8 +169,9 @@ def test_c_equals_python_bitwise(which: str, designs: dict[str, Design], builds:
                         c.step_range(*st)
                 print(f"float one-step {which} {cc}: {worst:.2e}")
                 # the echo's placement adds sinf/cosf of the beam angle and of each
-                # harmonic, and the Kalman gain: measured 4e-6 to 1.5e-4
-                assert worst <= 2 * TOL_FLOAT, (which, cc, worst)
+                # harmonic, and the Kalman gain: measured 7e-6 to 1.1e-5 (the same
+                # tolerance as bf_step)
+                assert worst <= TOL_FLOAT, (which, cc, worst)
 
 
 @pytest.mark.parametrize("real", ["double", "float"])
@@ -229,7 +239,7 @@ def _speed_run(speed: bool, t_final: float = 700.0) -> tuple[ReferenceController
     cfg = dataclasses.replace(default_config(), name="rng_speed",
                               sensor=Sensor(preset="imagenex852", n_rays=1))
     ro = dataclasses.replace(cfg.range_observer, process_gain=1e-6, slope_process_gain=1e-6,
-                             mean_process_gain=1e-6)
+                             mean_process_gain=1e-6, harmonic_damping=0.0)
     if not speed:
         ro = dataclasses.replace(ro, speed_sigma=0.0, speed_process_gain=0.0)
     p = controller_params(run_design(dataclasses.replace(cfg, range_observer=ro)))
@@ -265,6 +275,7 @@ def test_speed_scale_state_finds_the_ground_speed() -> None:
     ("speed_sigma = -0.1", "range_observer.speed_sigma"),
     ("speed_process_gain = 2.0", "range_observer.speed_process_gain"),
     ("speed_max = 0.0", "range_observer.speed_max"),
+    ("harmonic_damping = -1", "range_observer.harmonic_damping"),
     ("process_gain = 0.0", "range_observer.process_gain"),
 ])
 def test_bad_range_observer_config_is_exit_2(line: str, field: str, tmp_path: Path) -> None:

@@ -41,10 +41,11 @@ def test_l2_poles_are_placed(placed, default_design) -> None:  # type: ignore[no
     np.testing.assert_allclose(np.sort(eig.real), np.sort(cfg.gains.L2_poles), atol=1e-8)
     np.testing.assert_allclose(eig.imag, 0.0, atol=1e-8)
     assert np.all(d.gains.L2[:, 0] == 0.0)  # block structure of eq. (11b)
-    # the rest of the design is the paper's: same K, L1, same table
+    # the rest of the design is the paper's: same K, same table; L1 at half Table 2's
+    # (the depth noise, the comment in real_seabed.toml)
     paper = default_design  # = examples/paper_real.toml (test_design_core)
     np.testing.assert_array_equal(d.gains.K, paper.gains.K)
-    np.testing.assert_array_equal(d.gains.L1, paper.gains.L1)
+    np.testing.assert_array_equal(d.gains.L1, 0.5 * np.asarray(paper.gains.L1))
     assert d.residuals["test"] <= 1e-6
     assert "pole placement" in d.to_json()["gains"]["source"]
 
