@@ -268,6 +268,12 @@ class Safety:
     pitch_margin_deg : float
         The envelope acts on the pitch estimate at ``theta_max - margin`` (deg),
         so that the autopilot's lag keeps the true pitch within ``theta_max``.
+    pitch_margin_ahrs_deg : float
+        With an AHRS pitch (``bf_step_range`` with a valid pitch) a second envelope
+        acts on the measured pitch at ``theta_max - pitch_margin_ahrs_deg`` (deg):
+        ``q_r <= k_env (theta_max - margin - pitch)`` as well, which holds the true
+        pitch within ``theta_max`` when the estimate lags it (only the autopilot's
+        lag is left to cover).
     k_env : float
         Envelope gain (1/s): ``q_r <= k_env (theta_env - eta_theta)``.
     gate_m : float
@@ -290,6 +296,7 @@ class Safety:
 
     depth_error_max: float | None = None
     pitch_margin_deg: float = 2.0
+    pitch_margin_ahrs_deg: float = 0.5
     k_env: float = 2.0
     gate_m: float = 3.0
     gate_max_reject: int = 5
@@ -822,6 +829,9 @@ def validate(cfg: Config) -> None:
         _positive("safety.depth_error_max", sf.depth_error_max)
     if not 0.0 <= sf.pitch_margin_deg < lim.theta_max_deg:
         raise ConfigError("safety.pitch_margin_deg", "must be in [0, limits.theta_max_deg)")
+    if not 0.0 <= sf.pitch_margin_ahrs_deg < lim.theta_max_deg:
+        raise ConfigError("safety.pitch_margin_ahrs_deg",
+                          "must be in [0, limits.theta_max_deg)")
     for name in ("k_env", "gate_m", "outage_s", "outage_climb_m", "floor_m"):
         _positive(f"safety.{name}", getattr(sf, name))
     if sf.outage_s < s.dt_altimeter:

@@ -286,3 +286,23 @@ def test_bad_range_observer_config_is_exit_2(line: str, field: str, tmp_path: Pa
     assert out.returncode == 2 and field in out.stderr and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_envelope_on_the_ahrs_pitch(designs: dict[str, Design]) -> None:
+    """With an AHRS pitch beyond ``theta_max - pitch_margin_ahrs_deg``, ``q_ref`` turns the
+    nose back, whatever the estimate says; without one (NaN) only the estimate's envelope
+    acts (``bf_step`` is unchanged)."""
+    p = controller_params(designs["imagenex852"])
+    te = float(p["theta_env_ahrs"])
+    assert te > float(p["theta_env"])
+    for sign in (1.0, -1.0):
+        ref = ReferenceController(p)
+        ref.init_range(40.0, 5.0, 0.0)
+        pitch = sign * (te + math.radians(1.0))
+        _, q, flags = ref.step_range(40.0, 5.0, 1, pitch)
+        assert sign * q <= sign * float(p["k_env"]) * (sign * te - pitch) < 0.0
+        assert flags & p["flags"]["PITCH_ENVELOPE"]
+        ref = ReferenceController(p)
+        ref.init_range(40.0, 5.0, 0.0)
+        _, q_nan, _ = ref.step_range(40.0, 5.0, 1, math.nan)
+        assert abs(q_nan) < abs(q)

@@ -234,6 +234,8 @@ def controller_params(design: Any) -> dict[str, Any]:
         "theta_max_deg": float(lim.theta_max_deg),
         "k_env": float(sf.k_env),
         "theta_env": theta_env,
+        "theta_env_ahrs": math.radians(float(lim.theta_max_deg)
+                                       - float(sf.pitch_margin_ahrs_deg)),
         "e_max": e_max,
         "gate_m": float(sf.gate_m),
         "gate_max_reject": int(sf.gate_max_reject),

@@ -326,6 +326,7 @@ class ReferenceController:
         self.q_max = float(p["q_max"])
         self.theta_max = float(p["theta_max"])
         self.theta_env = float(p["theta_env"])
+        self.theta_env_ahrs = float(p["theta_env_ahrs"])
         self.e_max = float(p["e_max"])
         self.gate_m = float(p["gate_m"])
         self.gate_max_reject = int(p["gate_max_reject"])
@@ -641,7 +642,7 @@ class ReferenceController:
                 self.eta2 = new
             else:
                 reinit = True
-        return self._back(flags, reinit, False)
+        return self._back(flags, reinit, False, math.nan)
 
     # ------------------------------------------------------ echo-sounder path
 
@@ -901,10 +902,13 @@ class ReferenceController:
                                and self._bounded([self.p_ss, self.spd])
                                and (self.corr_left == 0 or self._bounded(self.corr))):
             reinit = True
-        return self._back(flags, reinit, True)
+        return self._back(flags, reinit, True, pitch)
 
-    def _back(self, flags: int, reinit: bool, kf: bool) -> tuple[float, float, int]:
-        """Steps 5 to 7 (``bf_back``): re-initialisation, the reference depth, the law."""
+    def _back(self, flags: int, reinit: bool, kf: bool, pitch: float
+              ) -> tuple[float, float, int]:
+        """Steps 5 to 7 (``bf_back``): re-initialisation, the reference depth, the law;
+        the pitch envelope acts on ``pitch`` when it is valid (the AHRS's), else on
+        ``eta_theta``."""
         if reinit:
             flags |= self.flags["REINIT"]
             self._reset()
@@ -931,11 +935,12 @@ class ReferenceController:
                 var = var + self.F[i] * acc
                 fe = fe + self.F[i] * self.eta2[i]
             zf = fe - self.floor_sigmas * math.sqrt(var if var > 0.0 else 0.0)
-        u, q, flags = self._law(flags, zf, kf)
+        u, q, flags = self._law(flags, zf, kf, pitch)
         self.q_prev = q
         return u, q, flags
 
-    def _law(self, flags: int, zf: float, kf: bool) -> tuple[float, float, int]:
+    def _law(self, flags: int, zf: float, kf: bool, pitch: float
+             ) -> tuple[float, float, int]:
         fl = self.flags
         eta1 = self.eta1
         eta2 = self.eta2
@@ -975,6 +980,11 @@ class ReferenceController:
         u = (self.V_d - eta1[1] * math.sin(th)) / math.cos(th)
         up = self.k_env * (self.theta_env - th)
         lo = self.k_env * (-self.theta_env - th)
+        if self._pitch_ok(pitch):
+            upm = self.k_env * (self.theta_env_ahrs - pitch)
+            lom = self.k_env * (-self.theta_env_ahrs - pitch)
+            up = upm if upm < up else up
+            lo = lom if lom > lo else lo
         if q > up:
             q = up
             flags |= fl["PITCH_ENVELOPE"]
