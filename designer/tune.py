@@ -160,7 +160,9 @@ class TuneOptions:
         Seabed observers tried with every analysis candidate: the base's
         ``gains.L2_poles`` (extended to ``2N + 1``) times each factor (1: as the base;
         0.5: half as fast, which passes less altimeter noise and can be placed with more
-        harmonics).
+        harmonics; 2 and 4: faster, which short sand waves need: on the Portsmouth BAG
+        the choice is a x4 observer), and the Kalman observer's process gains times its
+        square.
     criterion : Criterion
         Ranking statistic of ``e_ss_inf`` over the training cuts.
     pitch_budget_deg : float or None
@@ -186,7 +188,7 @@ class TuneOptions:
     seed: int = 1
     max_candidates: int = 4
     max_harmonics: int = 2
-    observer_scales: tuple[float, ...] = (1.0, 0.5)
+    observer_scales: tuple[float, ...] = (1.0, 0.5, 2.0, 4.0)
     criterion: Criterion = Criterion.P95
     pitch_budget_deg: float | None = None
     min_altitude_m: float = MIN_ALTITUDE_M

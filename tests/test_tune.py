@@ -32,7 +32,7 @@ pytestmark = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
 #: A tiny, fast case: 3 + 3 cuts of 95 m (180 s runs), the base and one N = 1 candidate
 #: with two seabed observers.
 FAST = ["--train-cuts", "3", "--test-cuts", "3", "--t-final", "180", "--max-candidates", "1",
-        "--max-harmonics", "1", "--seed", "2"]
+        "--max-harmonics", "1", "--seed", "2", "--observer-scales", "1,0.5"]
 OUTPUTS = ("config.toml", "tune.json", "report.md", "survey_map.png", "spectrum.png",
            "held_out_e_ss_inf.png")
 GEOGRAPHIC = [1, 1, 0, 3, 1024, 0, 1, 2, 1025, 0, 1, 1, 2048, 0, 1, 4326]
@@ -277,3 +277,8 @@ def test_portsmouth_bag(tmp_path: Path) -> None:
     assert len(j["held_out"]["runs"]["regulator"]) == 10
     cfg = load_config(tmp_path / "T" / "config.toml")
     assert (cfg.exo.N, cfg.exo.T_x) == (j["chosen"]["N"], j["chosen"]["T_x"])
+    # issue 13's acceptance: the tuned design beats both baselines on 80 % of the held-out
+    # cuts, with no contact and within the pitch budget
+    assert j["held_out"]["wins"]["both"] >= 8, j["held_out"]["wins"]
+    reg = j["held_out"]["runs"]["regulator"]
+    assert all(m["altitude_min"] >= 1.0 and m["theta_max_deg"] <= 45.0 for m in reg)
