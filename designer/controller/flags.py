@@ -36,7 +36,8 @@ FLAG_DOCS: dict[str, str] = {
     "Q_SATURATED": "q_ref limited to +/- q_max",
     "U_SATURATED": "u_ref limited to +/- u_max",
     "PITCH_ENVELOPE": "q_ref limited by the pitch envelope k_env (+/-theta_env - eta_theta)",
-    "TABLE_CLAMPED": "exo-state estimate outside the table: simple law on the measured seabed",
+    "TABLE_CLAMPED": ("exo-state estimate outside the table: simple law on the measured "
+                      "seabed (bf_step_range: the table at the box edge)"),
     "REINIT": "a state was non-finite or beyond state_max: observers re-initialised",
     "ALT_OUTAGE": "no valid altitude for longer than the outage time: climb, then hold depth",
     "BAD_ARGUMENT": "NULL controller pointer",
