@@ -1228,7 +1228,7 @@ int bf_step_range(bf_controller *c, bf_real depth, bf_real range, int range_fres
         bf_real kf = lat / BF_DT - BF_R(1.0e-6);
         uint32_t k = 0u;
         uint32_t idx;
-        bf_real back, a, sl, phi, d, zpt, nu, s, sig, gp, gate;
+        bf_real back, a, sl, phi, sphi, cphi, d, zpt, nu, s, sig, gp, gate;
         bf_real pd = BF_R(0.0);
         bf_real lob;
         bf_real h[BF_N_XI];
@@ -1253,15 +1253,17 @@ int bf_step_range(bf_controller *c, bf_real depth, bf_real range, int range_fres
             sl = bf_slope(c->eta2, range * BF_SIN(phi) - back);
             phi = bf_answer(a, sl);
         }
-        d = range * BF_SIN(phi) - back;
-        zpt = c->hist[2 * idx] + range * BF_COS(phi);
+        sphi = BF_SIN(phi);
+        cphi = BF_COS(phi);
+        d = range * sphi - back;
+        zpt = c->hist[2 * idx] + range * cphi;
         bf_row(d, h);
         nu = zpt;
         for (i = 0; i < BF_N_XI; ++i) {
             nu = nu - h[i] * (c->corr_left > 0u ? c->eta2[i] + c->corr[i] : c->eta2[i]);
         }
         sig = BF_SIGMA0 + BF_SIGMA_REL * range;
-        gp = range * (BF_FABS(BF_SIN(phi)) + BF_FABS(sl) * BF_COS(phi)) * BF_SIGMA_PITCH;
+        gp = range * (BF_FABS(sphi) + BF_FABS(sl) * cphi) * BF_SIGMA_PITCH;
         lob = BF_R(0.0);
         if (BF_SIDELOBE > BF_R(0.0)) {
             /* a side-lobe echo is not predicted: its misplacement joins the variance */
@@ -1270,8 +1272,8 @@ int bf_step_range(bf_controller *c, bf_real depth, bf_real range, int range_fres
                 bf_real psi = (side == 0) ? a - BF_SIDELOBE : a + BF_SIDELOBE;
                 bf_real nrm = -BF_ATAN(bf_slope(c->eta2, range * BF_SIN(psi) - back));
                 if (BF_FABS(psi - nrm) <= BF_LOBE_REACH) {
-                    bf_real dz = range * (BF_COS(psi) - BF_COS(phi))
-                        - sl * (range * (BF_SIN(psi) - BF_SIN(phi)));
+                    bf_real dz = range * (BF_COS(psi) - cphi)
+                        - sl * (range * (BF_SIN(psi) - sphi));
                     if (BF_FABS(dz) > lob) {
                         lob = BF_FABS(dz);
                     }

@@ -854,22 +854,24 @@ class ReferenceController:
             if self.r_half > 0.0:
                 sl = self._slope(self.eta2, rng * math.sin(phi) - back)
                 phi = self._answer(a, sl)
-            d = rng * math.sin(phi) - back
-            zpt = self.hist_buf[2 * idx] + rng * math.cos(phi)
+            sphi = math.sin(phi)
+            cphi = math.cos(phi)
+            d = rng * sphi - back
+            zpt = self.hist_buf[2 * idx] + rng * cphi
             h = self._row(d)
             nu = zpt
             for i in range(n):
                 nu = nu - h[i] * (self.eta2[i] + self.corr[i] if self.corr_left > 0
                                   else self.eta2[i])
             sig = self.sigma0 + self.sigma_rel * rng
-            gp = rng * (abs(math.sin(phi)) + abs(sl) * math.cos(phi)) * self.sigma_pitch
+            gp = rng * (abs(sphi) + abs(sl) * cphi) * self.sigma_pitch
             lob = 0.0
             if self.r_lobe > 0.0:
                 for psi in (a - self.r_lobe, a + self.r_lobe):
                     nrm = -math.atan(self._slope(self.eta2, rng * math.sin(psi) - back))
                     if abs(psi - nrm) <= self.lobe_reach:
-                        dz = rng * (math.cos(psi) - math.cos(phi)) \
-                            - sl * (rng * (math.sin(psi) - math.sin(phi)))
+                        dz = rng * (math.cos(psi) - cphi) \
+                            - sl * (rng * (math.sin(psi) - sphi))
                         if abs(dz) > lob:
                             lob = abs(dz)
             s = sig * sig + gp * gp + lob * lob

@@ -105,10 +105,10 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     # the filter's harmonics revert to zero at harmonic_damping per horizon (a
     # stationary seabed spectrum), the exo-system's own rotation otherwise
     rho = math.exp(-float(ro.harmonic_damping) * rate * dt)
+    rot_dt = [float(S[1 + 2 * i, 2 + 2 * i]) * dt for i in range(N)]  # blocks of dt S (rad)
     Phi = np.eye(n)
-    for i in range(N):
+    for i, w in enumerate(rot_dt):
         a, b = 1 + 2 * i, 2 + 2 * i
-        w = float(S[a, b]) * dt
         Phi[a, a] = rho * math.cos(w)
         Phi[a, b] = rho * math.sin(w)
         Phi[b, a] = -(rho * math.sin(w))
@@ -155,7 +155,7 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         "sigma_pitch": sigma_pitch,
         "p_min": P_MIN,
         # speed scale delta (design notes, item 15): exp(S dt (1 + delta)) ~ Phi (I + delta dt S)
-        "rot_dt": [float(S[1 + 2 * i, 2 + 2 * i]) * dt for i in range(N)],
+        "rot_dt": rot_dt,
         "speed_p0": float(ro.speed_sigma) ** 2,
         "speed_q_dt": float(ro.speed_process_gain) * rate * dt,
         "speed_max": float(ro.speed_max),
