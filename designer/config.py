@@ -469,6 +469,25 @@ class RangeObserver:
         zero: the seabed's harmonics as a stationary process around the mean depth,
         so that a trend is taken by the mean and not by a harmonic pair growing
         beyond the box with the mean cancelling it. 0: the exo-system's rotation.
+    tracker_slope_noise : float
+        The slope tracker (design notes, item 15): a second, two-state Kalman filter
+        of the seabed below the vehicle, its depth and its slope, fed the same placed
+        echoes, whose slope replaces the exo-state's in the law's lookup (the
+        feed-forward ``pi(eta2)``, ``alpha(eta2)``). Its slope is a random walk in
+        the distance travelled, of this intensity (std of the slope's change over
+        one metre, 1/sqrt(m)): a seabed of planes meeting at breaks, whose slope
+        the feed-forward needs within seconds of a break, while the exo-state's
+        own slope must stay slow (it places the echoes and bounds the floor).
+        0: no tracker, the law uses the exo-state's slope.
+    tracker_depth_noise : float
+        The same for the tracker's depth (m/sqrt(m)).
+    tracker_slope_sigma : float
+        Initial standard deviation of the tracker's slope (-).
+    tracker_shrink : float
+        The law takes the tracker's slope ``s`` shrunk towards zero as
+        ``s^3 / (s^2 + tracker_shrink^2 P_ss)`` (``P_ss`` its variance): a slope within a
+        few standard deviations of zero is taken as none (the posterior of a seabed that
+        is mostly level with sloped stretches), a larger one as it is. 0: as it is.
     """
 
     process_gain: float = 1.0e-4
@@ -483,6 +502,10 @@ class RangeObserver:
     speed_process_gain: float = 1.0e-7
     speed_max: float = 0.1
     harmonic_damping: float = 4.0
+    tracker_slope_noise: float = 0.02
+    tracker_depth_noise: float = 0.01
+    tracker_slope_sigma: float = 0.5
+    tracker_shrink: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -842,7 +865,14 @@ def validate(cfg: Config) -> None:
     for name in ("process_gain", "mean_process_gain", "slope_process_gain", "sigma_min_m",
                  "floor_sigmas", "gate_sigmas", "pitch_sigma_deg", "direction_sigma_deg"):
         _positive(f"range_observer.{name}", getattr(ro, name))
-    for name in ("speed_sigma", "speed_process_gain"):
+    if not 0.0 <= ro.tracker_shrink <= 100.0:
+        raise ConfigError("range_observer.tracker_shrink",
+                          f"must be in [0, 100], got {ro.tracker_shrink:g}")
+    if not 0.0 < ro.tracker_slope_sigma <= 10.0:
+        raise ConfigError("range_observer.tracker_slope_sigma",
+                          f"must be in (0, 10], got {ro.tracker_slope_sigma:g}")
+    for name in ("speed_sigma", "speed_process_gain", "tracker_slope_noise",
+                 "tracker_depth_noise"):
         if not 0.0 <= getattr(ro, name) <= 1.0:
             raise ConfigError(f"range_observer.{name}", "must be in [0, 1], got "
                               f"{getattr(ro, name):g}")

@@ -25,7 +25,10 @@ Rules (each is recorded in ``tune.json``):
   every controller flown over it (common random numbers).
 * The candidates are the survey analysis' ranked proposals, each with every seabed
   observer of ``observer_scales`` (the base's ``gains.L2_poles`` times the factor; labels
-  ``c1``, ``c1-x0.5``, ...), and, first, the base configuration itself (label ``base``),
+  ``c1``, ``c1-x0.5``, ...), each with the base's slope tracker and, when the base has
+  one, without it (label suffix ``-exo``: the law's slope from the exo-state, which a
+  seabed of sand waves, the harmonics' own, needs; design notes, item 15), and, first,
+  the base configuration itself (label ``base``),
   so the tuned design is compared with the design one would otherwise use. When ``N``
   differs from the base's, ``gains.L2_poles`` is extended with the spacing of its first
   two poles (``2N + 1`` poles); a base without
@@ -445,7 +448,7 @@ def _poles_for(base: Config, n: int) -> tuple[float, ...] | None:
 
 
 def candidate_toml(base: Config, cand: Candidate, name: str, *,
-                   observer_scale: float = 1.0) -> str:
+                   observer_scale: float = 1.0, tracker: bool = True) -> str:
     """The TOML of ``base`` with the candidate's ``[exo]``, collocation box and observer.
 
     ``exo.N``, ``exo.T_x``, ``exo.amplitude`` and ``collocation.half_width`` are the
@@ -453,7 +456,8 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     (``method`` and ``n_points`` dropped) unless ``N`` equals the base's; ``L2_poles``
     follow :func:`_poles_for`, multiplied by ``observer_scale`` (0.5: a seabed observer
     half as fast), and ``range_observer`` process gains by its square (the same for the
-    Kalman observer of ``bf_step_range``).
+    Kalman observer of ``bf_step_range``); ``tracker = False`` turns the slope tracker
+    off (``range_observer.tracker_slope_noise = 0``), else it is the base's.
 
     Raises
     ------
@@ -473,6 +477,8 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     # the process noise, so the same factor on the bandwidth is its square on the gains
     for key in ("process_gain", "mean_process_gain", "slope_process_gain"):
         d["range_observer"][key] = float(d["range_observer"][key]) * observer_scale ** 2
+    if not tracker:
+        d["range_observer"]["tracker_slope_noise"] = 0.0
     d["exo"].update(N=n, T_x=float(cand.T_x), amplitude=float(cand.amplitude))
     d["collocation"]["half_width"] = float(cand.half_width)
     if n != base.exo.N:
@@ -512,33 +518,41 @@ def file_sha256(path: str | os.PathLike[str]) -> str:
 # ---------------------------------------------------------------------------
 
 
-def _design_worker(item: tuple[str, str]) -> tuple[dict[str, str] | None, dict[str, Any], str]:
-    """Design one candidate: ``(C sources or None, design figures, error or "")``."""
+_Designed = tuple[dict[str, str] | None, dict[str, Any], str]
+
+
+def _design_worker(item: tuple[tuple[str, ...], str]) -> list[_Designed]:
+    """Design the candidates of ``item``'s texts, which differ only in
+    ``[range_observer]`` (the slope tracker on and off), so that the regulator is
+    designed once: for each ``(C sources or None, design figures, error or "")``."""
     from bottomfollow.designer.controller.emit import render_controller
     from bottomfollow.designer.design import run_design
     from bottomfollow.designer.regulator import RegulatorError
 
-    text, name = item
+    texts, name = item
     try:
-        cfg = _parse_toml(text, name)
-        design = run_design(cfg)
+        cfgs = [_parse_toml(text, name) for text in texts]
+        design = run_design(cfgs[0])
     except (ConfigError, RegulatorError, ArithmeticError, ValueError) as exc:
-        return None, {}, " ".join(str(exc).split())
-    files = render_controller(design)
+        return [(None, {}, " ".join(str(exc).split()))] * len(texts)
     j = design.to_json()
     reg = j["regulator"]
     summary = {k: reg.get(k) for k in ("method", "n_points", "residual_collocation",
                                        "residual_test", "solver")}
     summary["lambda_critical"] = j["stability"].get("lambda_critical")
-    return {n: files[n] for n in ("bf_controller.h", "bf_controller.c")}, summary, ""
+    out: list[_Designed] = []
+    for cfg in cfgs:
+        files = render_controller(dataclasses.replace(design, cfg=cfg))
+        out.append(({n: files[n] for n in ("bf_controller.h", "bf_controller.c")},
+                    dict(summary), ""))
+    return out
 
 
-def _design_all(items: list[tuple[str, str]], workers: int
-                ) -> list[tuple[dict[str, str] | None, dict[str, Any], str]]:
+def _design_all(items: list[tuple[tuple[str, ...], str]], workers: int) -> list[_Designed]:
     if workers <= 1 or len(items) <= 1:
-        return [_design_worker(it) for it in items]
+        return [d for it in items for d in _design_worker(it)]
     with cf.ProcessPoolExecutor(max_workers=min(workers, len(items))) as ex:
-        return list(ex.map(_design_worker, items))
+        return [d for ds in ex.map(_design_worker, items) for d in ds]
 
 
 @dataclass(frozen=True)
@@ -692,28 +706,43 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
     base_text = config_toml(base)
     entries.append(("base", base.exo.N, base.exo.T_x, base.exo.amplitude, base.half_width, {},
                     base_text, None))
+    trackers = (True, False) if base.range_observer.tracker_slope_noise > 0.0 else (False,)
     for k, c in enumerate(proposed, start=1):
         for scale in o.observer_scales:
-            info = {"rank": k, "anchor": c.anchor, "coverage": c.coverage, "score": c.score,
-                    "box_slope_deg": c.box_slope_deg, "within_envelope": c.within_envelope,
-                    "harmonic_amplitudes": list(c.harmonic_amplitudes),
-                    "observer_scale": scale}
-            try:
-                text, err = candidate_toml(base, c, f"{base.name}_tuned",
-                                           observer_scale=scale), None
-            except ConfigError as exc:
-                text, err = "", str(exc)
-            label = f"c{k}" if scale == 1.0 else f"c{k}-x{scale:g}"
-            entries.append((label, c.N, c.T_x, c.amplitude, c.half_width, info, text, err))
+            for trk in trackers:
+                info = {"rank": k, "anchor": c.anchor, "coverage": c.coverage,
+                        "score": c.score, "box_slope_deg": c.box_slope_deg,
+                        "within_envelope": c.within_envelope,
+                        "harmonic_amplitudes": list(c.harmonic_amplitudes),
+                        "observer_scale": scale, "tracker": trk}
+                try:
+                    text, err = candidate_toml(base, c, f"{base.name}_tuned",
+                                               observer_scale=scale, tracker=trk), None
+                except ConfigError as exc:
+                    text, err = "", str(exc)
+                label = (f"c{k}" if scale == 1.0 else f"c{k}-x{scale:g}") \
+                    + ("-exo" if trk is False and len(trackers) > 1 else "")
+                entries.append((label, c.N, c.T_x, c.amplitude, c.half_width, info, text,
+                                err))
 
     say(f"designing {len(entries)} candidates ...")
-    # the largest tables first, so that the worker processes finish together
-    todo = sorted((i for i, e in enumerate(entries) if e[7] is None),
-                  key=lambda i: (-entries[i][1], i))
+    # the largest tables first, so that the worker processes finish together; a
+    # candidate and its -exo sibling (the next entry, the same table) in one design
+    groups: list[list[int]] = []
+    for i, e in enumerate(entries):
+        if e[7] is not None:
+            continue
+        if e[5].get("tracker") is False and groups and groups[-1] == [i - 1] \
+                and entries[i - 1][5].get("tracker") is True:
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    groups.sort(key=lambda g: (-entries[g[0]][1], g[0]))
+    todo = [i for g in groups for i in g]
     t0 = time.perf_counter()
-    done = _design_all([(entries[i][6], f"{base.name}_tuned") for i in todo], workers)
-    designed: dict[int, tuple[dict[str, str] | None, dict[str, Any], str]] = dict(
-        zip(todo, done, strict=True))
+    done = _design_all([(tuple(entries[i][6] for i in g), f"{base.name}_tuned")
+                        for g in groups], workers)
+    designed: dict[int, _Designed] = dict(zip(todo, done, strict=True))
     n_ok = sum(1 for v in designed.values() if v[0] is not None)
     say(f"designed {n_ok} of {len(entries)} candidates ({time.perf_counter() - t0:.1f} s)")
 

@@ -271,7 +271,69 @@ def test_speed_scale_state_finds_the_ground_speed() -> None:
     assert err < 5e-3 < 0.05 < err_off
 
 
+def _break_run(tracker: bool) -> dict[str, float]:
+    """Level flight at 40 m over a level seabed at 46 m that breaks into a 0.1 slope
+    at x = 100 m (t = 200 s), a vertical pencil beam, no noise: the time (s) after the
+    break at which the tracker's slope and the exo-state's (``Omega xi_b``) first reach
+    90 % of it."""
+    cfg = dataclasses.replace(default_config(), name="rng_break",
+                              sensor=Sensor(preset="imagenex852", n_rays=1))
+    if not tracker:
+        cfg = dataclasses.replace(cfg, range_observer=dataclasses.replace(
+            cfg.range_observer, tracker_slope_noise=0.0))
+    p = controller_params(run_design(cfg))
+    ref = ReferenceController(p)
+    dt, V_d, n_ping = float(p["dt"]), float(p["V_d"]), int(p["range"]["spread"])
+    om = float(p["range"]["Omega"][0])
+    depth = 40.0
+
+    def z_s(x: float) -> float:
+        return 46.0 + (0.1 * (x - 100.0) if x > 100.0 else 0.0)
+
+    ref.init_range(depth, z_s(0.0) - depth, 0.0)
+    t90: dict[str, float] = {}
+    for k in range(int(260.0 / dt)):
+        ref.step_range(depth, z_s(V_d * k * dt) - depth, int(k % n_ping == 0), 0.0)
+        t = k * dt - 200.0
+        for name, v in (("tracker", ref.trk[1]), ("exo", om * ref.eta2[2])):
+            if t > 0.0 and name not in t90 and v >= 0.09:
+                t90[name] = t
+    t90["trk_end"] = ref.trk[1]
+    return t90
+
+
+def test_slope_tracker_follows_a_break() -> None:
+    """The slope tracker takes a break of the seabed's slope within seconds; the
+    exo-state, whose slope must stay slow, takes half a minute (measured: 6.2 s and
+    34.8 s); with the tracker off its state stays at the reset values."""
+    on = _break_run(True)
+    assert on["tracker"] < 8.0 and on["exo"] > 4.0 * on["tracker"]
+    assert on["trk_end"] == pytest.approx(0.1, abs=2e-3)
+    off = _break_run(False)
+    assert "tracker" not in off and off["trk_end"] == 0.0
+    assert off["exo"] == pytest.approx(on["exo"], abs=0.05)
+
+
+def test_echo_loop_with_the_tracker_is_stable() -> None:
+    """The pitch / range loop of the stability analysis, with the slope tracker in it
+    (default ``[range_observer]``), is stable with and without an AHRS for every preset;
+    the raw range taken as the altitude is not (the loop the issue measured)."""
+    for preset, ahrs in (("imagenex852", True), ("imagenex852", False), ("ping2", False),
+                         ("psa916", False)):
+        cfg = dataclasses.replace(default_config(), name="rng_loop",
+                                  sensor=Sensor(preset=preset, ahrs=ahrs))
+        el = run_design(cfg).echo_loop
+        assert el["tracker_gain"] is not None and all(g > 0.0 for g in el["tracker_gain"])
+        assert el["range_ahrs"]["max_re"] < 0.0
+        assert el["range_no_ahrs"]["max_re"] < 0.0
+        assert el["altitude_as_range"]["max_re"] > 0.0
+
+
 @pytest.mark.parametrize(("line", "field"), [
+    ("tracker_slope_noise = -0.1", "range_observer.tracker_slope_noise"),
+    ("tracker_depth_noise = 2.0", "range_observer.tracker_depth_noise"),
+    ("tracker_shrink = -1", "range_observer.tracker_shrink"),
+    ("tracker_slope_sigma = 0", "range_observer.tracker_slope_sigma"),
     ("speed_sigma = -0.1", "range_observer.speed_sigma"),
     ("speed_process_gain = 2.0", "range_observer.speed_process_gain"),
     ("speed_max = 0.0", "range_observer.speed_max"),

@@ -57,8 +57,10 @@ def test_l2_poles_for_two_harmonics() -> None:
     poles = (-0.5, -0.6, -0.7, -0.8, -0.9)
     L2 = placed_L2(m, poles)
     eig = np.linalg.eigvals(m.S + np.outer(L2[:, 1], m.F))
-    # the gain grows like (pole / Omega_1)^(2N): placement is good to ~4e-4 here
-    np.testing.assert_allclose(np.sort(eig.real), np.sort(poles), rtol=1e-3)
+    # the gain grows like (pole / Omega_1)^(2N): placement is good to 4e-4 to 1.2e-3
+    # here, depending on the scipy/LAPACK build (1.2e-3 with scipy 1.17.1, numpy 2.4.6);
+    # the design accepts up to PLACEMENT_RTOL (1e-2)
+    np.testing.assert_allclose(np.sort(eig.real), np.sort(poles), rtol=2e-3)
     with pytest.raises(ConfigError, match="ill-conditioned"):
         placed_L2(m, (-5.0, -6.0, -7.0, -8.0, -9.0))
 

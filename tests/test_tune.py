@@ -105,6 +105,8 @@ def test_config_loads_with_the_chosen_design(tuned: Path, survey: Path) -> None:
         "observer_scale", 1.0)
     assert cfg.gains.L2_poles[:3] == tuple(scale * p for p in base.gains.L2_poles)
     assert cfg.safety == base.safety and cfg.vehicle == base.vehicle
+    assert cfg.range_observer.tracker_slope_noise == (
+        0.0 if ch["label"].endswith("-exo") else base.range_observer.tracker_slope_noise)
     assert cfg.sensor.preset == "imagenex852"  # designed for the instrument it flew with
 
 
@@ -118,7 +120,11 @@ def test_tune_json_keys(tuned: Path) -> None:
     seeds = [c["seed"] for c in j["cuts"]["train"] + j["cuts"]["test"]]
     assert len(set(seeds)) == 6  # every cut its own noise seed
     labels = [c["label"] for c in j["candidates"]]
-    assert sorted(labels) == ["base", "c1", "c1-x0.5"] and labels[0] == j["chosen"]["label"]
+    assert sorted(labels) == ["base", "c1", "c1-exo", "c1-x0.5", "c1-x0.5-exo"]
+    assert labels[0] == j["chosen"]["label"]
+    for c in j["candidates"]:  # -exo: the same candidate without the slope tracker
+        if c["label"] != "base":
+            assert c["analysis"]["tracker"] is not c["label"].endswith("-exo")
     for c in j["candidates"]:
         assert c["designed"] and len(c["train"]) == 3
         # the stated criterion gives the stated score

@@ -48,6 +48,10 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
      "bf_step_range: speed scale delta, the seabed passes at V_d (1 + delta) (-)"),
     ("p_xs", "bf_real", "n_xi", "bf_step_range: covariance of the exo-state and delta (m)"),
     ("p_ss", "bf_real", None, "bf_step_range: variance of delta (-)"),
+    ("trk", "bf_real", 2,
+     "bf_step_range: slope tracker, [seabed depth below - z_ref (m), slope (-)]"),
+    ("trk_p", "bf_real", 3, "bf_step_range: its covariance [P_zz (m^2), P_zs (m), P_ss (-)]"),
+    ("trk_corr", "bf_real", 2, "bf_step_range: its correction still to apply (m, -)"),
 )
 
 #: C dimension of each symbolic length of :data:`STATE_MEMBERS`.
@@ -61,7 +65,7 @@ def member_length(n: int | str | None, n_xi: int, hist: int) -> int:
     return {"n_xi": n_xi, "n_xi2": n_xi * n_xi, "hist2": 2 * hist}.get(str(n), None) or int(n)
 
 #: Schema version of :func:`controller_params`.
-PARAMS_SCHEMA = 3
+PARAMS_SCHEMA = 4
 #: Bound (deg) of the pitch estimate (at least ``limits.theta_max_deg``).
 THETA_EST_MAX_DEG = 80.0
 #: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.

@@ -369,6 +369,13 @@ class ReferenceController:
         self.speed_max = float(r["speed_max"])
         self.r_lobe = float(r["sidelobe"])
         self.lobe_reach = float(r["lobe_reach"])
+        self.tracker = bool(r["tracker"])
+        self.trk_q_dt = [float(v) for v in r["trk_q_dt"]]
+        self.trk_p0 = [float(v) for v in r["trk_p0"]]
+        self.trk_shrink2 = float(r["trk_shrink2"])
+        self.trk = [0.0, 0.0]
+        self.trk_p = [0.0, 0.0, 0.0]
+        self.trk_corr = [0.0, 0.0]
         self.spd = 0.0
         self.p_xs = [0.0] * self.n_xi
         self.p_ss = 0.0
@@ -442,6 +449,9 @@ class ReferenceController:
             "spd": self.spd,
             "p_xs": list(self.p_xs),
             "p_ss": self.p_ss,
+            "trk": list(self.trk),
+            "trk_p": list(self.trk_p),
+            "trk_corr": list(self.trk_corr),
         }
 
     def restore(self, snap: dict[str, Any]) -> None:
@@ -468,6 +478,11 @@ class ReferenceController:
         self.spd = float(snap["spd"])
         self.p_xs = [float(v) for v in snap["p_xs"]]
         self.p_ss = float(snap["p_ss"])
+        self.trk = [float(v) for v in snap["trk"]]
+        self.trk_p = [float(v) for v in snap["trk_p"]]
+        self.trk_corr = [float(v) for v in snap["trk_corr"]]
+        if len(self.trk) != 2 or len(self.trk_p) != 3 or len(self.trk_corr) != 2:
+            raise ValueError("snapshot has the wrong slope-tracker dimensions")
         if len(self.P) != self.n_xi * self.n_xi or len(self.hist_buf) != 2 * self.hist:
             raise ValueError("snapshot has the wrong covariance or history dimensions")
 
@@ -768,17 +783,58 @@ class ReferenceController:
             self.P[i * n + i] = self.p0[i]
         self.p_xs = [0.0] * n
         self.p_ss = self.speed_p0
-        self.corr_left = 0  # corr is read only while corr_left > 0
+        self.corr_left = 0  # corr and trk_corr are read only while corr_left > 0
+        self.trk = [self.eta2[0], 0.0]
+        self.trk_p = [self.trk_p0[0], 0.0, self.trk_p0[1]]
+        self.trk_corr = [0.0, 0.0]
 
     def _spread(self) -> None:
-        """One period's share of the pending correction (``bf_spread``)."""
+        """One period's share of the pending corrections (``bf_spread``)."""
         if self.corr_left > 0:
             f = 1.0 / float(self.corr_left)
             for i in range(self.n_xi):
                 dx = self.corr[i] * f
                 self.eta2[i] = self.eta2[i] + dx
                 self.corr[i] = self.corr[i] - dx
+            if self.tracker:
+                for i in range(2):
+                    dx = self.trk_corr[i] * f
+                    self.trk[i] = self.trk[i] + dx
+                    self.trk_corr[i] = self.trk_corr[i] - dx
             self.corr_left -= 1
+
+    def _trk_predict(self) -> None:
+        """The slope tracker over one period (``bf_trk_predict``)."""
+        dx = (self.V_d + self.V_d * self.spd) * self.dt
+        pzs = self.trk_p[1]
+        pss = self.trk_p[2]
+        self.trk[0] = self.trk[0] + dx * self.trk[1]
+        if self.corr_left > 0:
+            self.trk_corr[0] = self.trk_corr[0] + dx * self.trk_corr[1]
+        self.trk_p[0] = self.trk_p[0] + dx * (2.0 * pzs + dx * pss) + self.trk_q_dt[0]
+        self.trk_p[1] = pzs + dx * pss
+        self.trk_p[2] = pss + self.trk_q_dt[1]
+
+    def _trk_update(self, d: float, z: float, r2: float) -> None:
+        """The slope tracker's update with the sample ``z`` placed ``d`` ahead, of
+        variance ``r2`` (``bf_trk_update``; before :meth:`_kf_update`)."""
+        pending = self.corr_left > 0
+        z0 = self.trk[0] + self.trk_corr[0] if pending else self.trk[0]
+        s0 = self.trk[1] + self.trk_corr[1] if pending else self.trk[1]
+        p = self.trk_p
+        a = p[0] + d * p[1]
+        b = p[1] + d * p[2]
+        s = r2 + (a + d * b)
+        nu = z - (z0 + d * s0)
+        kz = a / s
+        ks = b / s
+        self.trk_corr[0] = (self.trk_corr[0] if pending else 0.0) + kz * nu
+        self.trk_corr[1] = (self.trk_corr[1] if pending else 0.0) + ks * nu
+        v = p[0] - a * kz
+        p[0] = v if v >= self.p_min else self.p_min
+        p[1] = p[1] - a * ks
+        v = p[2] - b * ks
+        p[2] = v if v >= self.p_min else self.p_min
 
     def _reseed(self, zpt: float) -> None:
         self.eta2 = [zpt] + [0.0] * (self.n_xi - 1)
@@ -835,6 +891,8 @@ class ReferenceController:
         self.hist_buf[2 * head + 1] = pitch if self._pitch_ok(pitch) else self.eta1[2]
         if not reinit:
             self._kf_predict()
+            if self.tracker:
+                self._trk_predict()
             self._spread()
         if fresh and self._range_ok(rng):
             lat = self.r_delay + self.r_two_over_c * rng
@@ -875,6 +933,7 @@ class ReferenceController:
                         if abs(dz) > lob:
                             lob = abs(dz)
             s = sig * sig + gp * gp + lob * lob
+            r2 = s
             ph = [0.0] * n
             pd = 0.0
             for i in range(n):
@@ -894,6 +953,8 @@ class ReferenceController:
                 if in_outage:
                     self._reseed(zpt)
                 elif not reinit:
+                    if self.tracker:
+                        self._trk_update(d, zpt, r2)
                     self._kf_update(ph, pd, nu, s)
                 self._accept(zpt)
         else:
@@ -902,7 +963,9 @@ class ReferenceController:
         if not reinit and not (self._bounded(self.eta2) and self._bounded(self.P)
                                and self._bounded(self.p_xs)
                                and self._bounded([self.p_ss, self.spd])
-                               and (self.corr_left == 0 or self._bounded(self.corr))):
+                               and self._bounded(self.trk + self.trk_p)
+                               and (self.corr_left == 0
+                                    or self._bounded(self.corr + self.trk_corr))):
             reinit = True
         return self._back(flags, reinit, True, pitch)
 
@@ -923,6 +986,7 @@ class ReferenceController:
             self.eta2[0] = self.eta2[0] - applied
             self.z_s_hold = self.z_s_hold - applied
             self.z_hold = self.z_hold - applied
+            self.trk[0] = self.trk[0] - applied
             for i in range(self.hist):
                 self.hist_buf[2 * i] = self.hist_buf[2 * i] - applied
         zf = self.z_s_hold
@@ -953,7 +1017,18 @@ class ReferenceController:
             pz = 0.0
             for i in range(self.n_xi):
                 pz = pz + self.F[i] * eta2[i]
-            pw, pth, alpha, clamped = self.table(eta2[1:])
+            xb = eta2[1:]
+            if kf and self.tracker:
+                # the slope tracker's slope below the vehicle, on the first harmonic
+                sl0 = 0.0
+                for i, om in enumerate(self.Omega):
+                    sl0 = sl0 + om * eta2[2 + 2 * i]
+                st = self.trk[1]
+                if self.trk_shrink2 > 0.0:
+                    s2 = st * st
+                    st = st * (s2 / (s2 + self.trk_shrink2 * self.trk_p[2]))
+                xb[1] = xb[1] + (st - sl0) / self.Omega[0]
+            pw, pth, alpha, clamped = self.table(xb)
             if clamped:
                 flags |= fl["TABLE_CLAMPED"]
                 if not kf:

@@ -90,7 +90,8 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         ``speed_q_dt`` (initial variance and process noise per period of the speed
         scale ``delta``, -), ``speed_max`` (bound of ``|delta|``), ``sidelobe``
         (rad; 0: none) and ``lobe_reach`` (rad: a lobe may answer within it of the
-        seabed normal).
+        seabed normal); ``tracker`` (the slope tracker is on), ``trk_q_dt`` (its process
+        noise per period: depth m^2, slope -) and ``trk_p0`` (its initial variances).
     """
     sensors = from_config(cfg)
     e = sensors.echo
@@ -164,6 +165,13 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         # is added to the sample's variance
         "sidelobe": 0.0 if e.vertical else math.radians(e.sidelobe_deg),
         "lobe_reach": math.radians(e.sidelobe_incidence_deg) + 3.0 * sigma_pitch,
+        # the slope tracker (0: none): depth and slope below the vehicle, random walks
+        # in the distance travelled, V_d dt per period
+        "tracker": bool(ro.tracker_slope_noise > 0.0),
+        "trk_q_dt": [float(ro.tracker_depth_noise) ** 2 * V_d * dt,
+                     float(ro.tracker_slope_noise) ** 2 * V_d * dt],
+        "trk_p0": [float(cfg.exo.amplitude) ** 2, float(ro.tracker_slope_sigma) ** 2],
+        "trk_shrink2": float(ro.tracker_shrink) ** 2,
     }
 
 
@@ -181,6 +189,22 @@ def steady_gain(rp: dict[str, Any], F: np.ndarray, h_d: float, dt: float
     Fm = np.asarray(F, dtype=float).reshape(1, -1)
     P = scipy.linalg.solve_discrete_are(Phi_T.T, Fm.T, Q_T, np.array([[sigma * sigma]]))
     k = (P @ Fm.T / float((Fm @ P @ Fm.T)[0, 0] + sigma * sigma)).ravel()
+    return k, T
+
+
+def tracker_gain(rp: dict[str, Any], V_d: float, h_d: float, dt: float
+                 ) -> tuple[np.ndarray, float]:
+    """The slope tracker's steady-state Kalman gain ``[k_z, k_s]`` over one ping period
+    ``T`` (s), for a vertical echo from level flight at ``h_d`` (m), as
+    :func:`steady_gain`: ``F_T = [[1, V_d T], [0, 1]]``, ``H = [1, 0]``."""
+    n_ping = int(rp["spread"])
+    T = n_ping * dt
+    F_T = np.array([[1.0, V_d * T], [0.0, 1.0]])
+    Q_T = np.diag(rp["trk_q_dt"]) * n_ping
+    sigma = rp["sigma0"] + rp["sigma_rel"] * float(h_d)
+    Hm = np.array([[1.0, 0.0]])
+    P = scipy.linalg.solve_discrete_are(F_T.T, Hm.T, Q_T, np.array([[sigma * sigma]]))
+    k = (P @ Hm.T / float(P[0, 0] + sigma * sigma)).ravel()
     return k, T
 
 
@@ -216,6 +240,12 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
       (its own ``L2``): seabed channel ``+ tilt_coupling(h_d, theta_0 + mu, s)
       (theta - theta_0)``, the loop the issue measured on Bering.
 
+    With the slope tracker on, the ``range_*`` loops carry it too (its gain
+    :func:`tracker_gain` as ``k / T``, fed the same coupled sample), and the law takes
+    its slope in place of the exo-state's with the shrinkage's slope ``0``, ``1`` or
+    ``1.125`` (its range: ``d/ds s^3 / (s^2 + a)`` is within ``[0, 9/8]``); the worst
+    of the three is reported.
+
     Returns the largest real part of the loop's eigenvalues (1/s) for each, and
     the operating point where it occurs; negative: stable at every point; for
     ``altitude_as_range`` also the smallest pitch at which it is unstable over a
@@ -236,21 +266,46 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
     k, T = steady_gain(rp, F.ravel(), h, dt)
     mu = float(rp["mount"])
     lq = np.hstack([K, Gam - K @ Pi])  # q = K eta1 + (Gamma - K Pi) eta2
+    V_d = float(cfg.mission.V_d)
+    trk = bool(rp["tracker"])
+    kt, _ = tracker_gain(rp, V_d, h, dt)
+    kt = kt / T
+    omega = float(rp["Omega"][0])
+    ib = 3 + 2  # column of xi_b (first harmonic) in lq
 
-    def loop(obs: np.ndarray, c_est: float, c_true: float) -> float:
-        # state [x_p, eta1, eta2]; seabed channel y - F eta2 with
+    def loop1(obs: np.ndarray, c_est: float, c_true: float, ff: float | None) -> float:
+        # state [x_p, eta1, eta2(, tracker z, s)]; seabed channel y - F eta2 with
         # y = c_est eta_theta + c_true theta (xi = 0: the loop, not the seabed)
-        m = np.zeros((6 + n, 6 + n))
+        nt = 0 if ff is None else 2
+        nn = 6 + n + nt
+        law = np.zeros((1, nn))
+        law[:, 3:6 + n] = lq
+        if ff is not None:  # the tracker's slope (times ff) in place of Omega xi_b
+            law[0, 6 + n + 1] = lq[0, ib] * ff / omega
+            law[0, 3 + ib] = 0.0
+        m = np.zeros((nn, nn))
         m[0:3, 0:3] = A
-        m[0:3, 3:] = B @ lq
+        m[0:3, :] += B @ law
         m[3:6, 3:6] = A
-        m[3:6, 3:] += B @ lq
+        m[3:6, :] += B @ law
         m[3:6, 0:1] += -l1  # d eta1 = f_p - L1 (z - eta_z), eq. (11a)
         m[3:6, 3:4] += l1
-        m[6:, 6:] = S - obs @ F
-        m[6:, 5] += (obs * c_est).ravel()
-        m[6:, 2] += (obs * c_true).ravel()
+        m[6:6 + n, 6:6 + n] = S - obs @ F
+        m[6:6 + n, 5] += (obs * c_est).ravel()
+        m[6:6 + n, 2] += (obs * c_true).ravel()
+        if ff is not None:  # d z_t = V_d s_t + k_z (y - z_t), d s_t = k_s (y - z_t)
+            it = 6 + n
+            m[it, it + 1] = V_d
+            for row, kk in ((it, kt[0]), (it + 1, kt[1])):
+                m[row, it] -= kk
+                m[row, 5] += kk * c_est
+                m[row, 2] += kk * c_true
         return float(np.max(np.linalg.eigvals(m).real))
+
+    def loop(obs: np.ndarray, c_est: float, c_true: float, ranged: bool = True) -> float:
+        if not (trk and ranged):
+            return loop1(obs, c_est, c_true, None)
+        return max(loop1(obs, c_est, c_true, ff) for ff in (0.0, 1.0, 1.125))
 
     env = float(np.radians(cfg.limits.theta_max_deg - cfg.safety.pitch_margin_deg))
     thetas = np.linspace(-env, env, 9)
@@ -267,16 +322,17 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
                     c = pitch_coupling(r, a, float(s))
                     v = loop(obs, c, -c)
                 else:
-                    v = loop(obs, 0.0, tilt_coupling(h, th + mu, float(s)))
+                    v = loop(obs, 0.0, tilt_coupling(h, th + mu, float(s)), ranged=False)
                 if v > worst:
                     worst, at = v, (float(np.degrees(th)), float(s))
         out[key] = {"max_re": worst, "at_pitch_deg": at[0], "at_slope": at[1]}
     crit = math.nan  # over a flat seabed: the smallest pitch at which it goes unstable
     for th in np.linspace(0.0, env, 61):
-        if loop(-l2, 0.0, tilt_coupling(h, float(th) + mu, 0.0)) > 0.0:
+        if loop(-l2, 0.0, tilt_coupling(h, float(th) + mu, 0.0), ranged=False) > 0.0:
             crit = float(np.degrees(th))
             break
     out["altitude_as_range"]["flat_critical_pitch_deg"] = crit
     out["kalman_gain"] = [float(v) for v in k]
+    out["tracker_gain"] = [float(v) for v in kt * T] if trk else None
     out["ping_period_s"] = T
     return out

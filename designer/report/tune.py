@@ -393,8 +393,10 @@ def _candidate_row(c: CandidateResult, chosen: str) -> str:
     alt = min((m["altitude_min"] for m in c.per_cut if _finite(m["altitude_min"])),
               default=None)
     scale = a.get("observer_scale", 1.0) if a else 1.0
+    slope = "" if not a or a.get("tracker", True) else ", exo slope"
     return (f"| {name} | {c.N} | {c.T_x:.2f} | {c.amplitude:.3f} | {c.half_width:.3f} | "
-            f"x{scale:g} | {cov} | {_f(c.score)} | {_f(alt, 2)} | {_f(pitch, 1)} | {status} |")
+            f"x{scale:g}{slope} | {cov} | {_f(c.score)} | {_f(alt, 2)} | {_f(pitch, 1)} | "
+            f"{status} |")
 
 
 def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
@@ -441,7 +443,8 @@ def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
         f"{o.max_candidates} best proposals (up to N = {o.max_harmonics}) with each seabed "
         "observer of the factors " + ", ".join(f"{v:g}" for v in o.observer_scales)
         + " on the base's gains.L2_poles (extended to 2N + 1 poles with the spacing of its "
-        "first two).",
+        "first two), each with the base's slope tracker and, if it has one, without it "
+        "(\"exo slope\": the law's slope from the exo-state).",
         "",
         f"Criterion: the {o.criterion.describe()} of e_ss_inf over the training cuts (a "
         f"diverged run counts as inf). Feasible: {j['criterion']['feasible']}. Ranking: "
