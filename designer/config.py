@@ -485,9 +485,10 @@ class RangeObserver:
         Initial standard deviation of the tracker's slope (-).
     tracker_shrink : float
         The law takes the tracker's slope ``s`` shrunk towards zero as
-        ``s^3 / (s^2 + tracker_shrink^2 P_ss)`` (``P_ss`` its variance): a slope within a
-        few standard deviations of zero is taken as none (the posterior of a seabed that
-        is mostly level with sloped stretches), a larger one as it is. 0: as it is.
+        ``s^3 / (s^2 + tracker_shrink^2 P_ss)`` (``P_ss`` its variance): a slope within
+        about ``tracker_shrink`` standard deviations of zero is taken as none (the
+        posterior of a seabed that is mostly level with sloped stretches), a larger one as
+        it is. 0: as it is.
     """
 
     process_gain: float = 1.0e-4

@@ -91,7 +91,9 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         scale ``delta``, -), ``speed_max`` (bound of ``|delta|``), ``sidelobe``
         (rad; 0: none) and ``lobe_reach`` (rad: a lobe may answer within it of the
         seabed normal); ``tracker`` (the slope tracker is on), ``trk_q_dt`` (its process
-        noise per period: depth m^2, slope -) and ``trk_p0`` (its initial variances).
+        noise per period: depth m^2, slope -), ``trk_p0`` (its initial variances) and
+        ``trk_shrink2`` (``tracker_shrink^2``: the law's slope ``s^3 / (s^2 +
+        trk_shrink2 P_ss)``; 0: ``s``).
     """
     sensors = from_config(cfg)
     e = sensors.echo
@@ -268,8 +270,7 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
     lq = np.hstack([K, Gam - K @ Pi])  # q = K eta1 + (Gamma - K Pi) eta2
     V_d = float(cfg.mission.V_d)
     trk = bool(rp["tracker"])
-    kt, _ = tracker_gain(rp, V_d, h, dt)
-    kt = kt / T
+    kt = tracker_gain(rp, V_d, h, dt)[0] / T if trk else np.zeros(2)
     omega = float(rp["Omega"][0])
     ib = 3 + 2  # column of xi_b (first harmonic) in lq
 
