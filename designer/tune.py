@@ -707,8 +707,11 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
     entries.append(("base", base.exo.N, base.exo.T_x, base.exo.amplitude, base.half_width, {},
                     base_text, None))
     trackers = (True, False) if base.range_observer.tracker_slope_noise > 0.0 else (False,)
+    # entries that differ only in the slope tracker share one design of the regulator
+    groups: list[list[int]] = [[0]]
     for k, c in enumerate(proposed, start=1):
         for scale in o.observer_scales:
+            group: list[int] = []
             for trk in trackers:
                 info = {"rank": k, "anchor": c.anchor, "coverage": c.coverage,
                         "score": c.score, "box_slope_deg": c.box_slope_deg,
@@ -722,21 +725,15 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
                     text, err = "", str(exc)
                 label = (f"c{k}" if scale == 1.0 else f"c{k}-x{scale:g}") \
                     + ("-exo" if trk is False and len(trackers) > 1 else "")
+                if err is None:
+                    group.append(len(entries))
                 entries.append((label, c.N, c.T_x, c.amplitude, c.half_width, info, text,
                                 err))
+            if group:
+                groups.append(group)
 
     say(f"designing {len(entries)} candidates ...")
-    # the largest tables first, so that the worker processes finish together; a
-    # candidate and its -exo sibling (the next entry, the same table) in one design
-    groups: list[list[int]] = []
-    for i, e in enumerate(entries):
-        if e[7] is not None:
-            continue
-        if e[5].get("tracker") is False and groups and groups[-1] == [i - 1] \
-                and entries[i - 1][5].get("tracker") is True:
-            groups[-1].append(i)
-        else:
-            groups.append([i])
+    # the largest tables first, so that the worker processes finish together
     groups.sort(key=lambda g: (-entries[g[0]][1], g[0]))
     todo = [i for g in groups for i in g]
     t0 = time.perf_counter()
