@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
-from bottomfollow.designer.config import (
+from .config import (
     SENSOR_PRESETS,
     Config,
     ConfigError,

@@ -60,9 +60,9 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer.config import Config, ConfigError, GainMode, Sensor, from_dict
-from bottomfollow.designer.seabed import Grid, Seabed, SeabedError
-from bottomfollow.designer.seabed.analysis import (
+from .config import Config, ConfigError, GainMode, Sensor, from_dict
+from .seabed import Grid, Seabed, SeabedError
+from .seabed.analysis import (
     Candidate,
     FollowBand,
     Spectrum,
@@ -71,15 +71,15 @@ from bottomfollow.designer.seabed.analysis import (
     followable_band,
     survey_cuts,
 )
-from bottomfollow.designer.seabed.survey import read_survey
-from bottomfollow.designer.sim import sensors as sns
-from bottomfollow.designer.sim.controllers import make_controller
-from bottomfollow.designer.sim.core import _mc_worker, build_core
-from bottomfollow.designer.sim.dask import _core_sha, _run_dask, check_dask_address
-from bottomfollow.designer.sim.metrics import _json_clean
-from bottomfollow.designer.sim.run import run_warnings
-from bottomfollow.designer.sim.runspec import RunSpec, build_spec
-from bottomfollow.designer.sim.scenario import Scenario, SimOptions
+from .seabed.survey import read_survey
+from .sim import sensors as sns
+from .sim.controllers import make_controller
+from .sim.core import _mc_worker, build_core
+from .sim.dask import _core_sha, _run_dask, check_dask_address
+from .sim.metrics import _json_clean
+from .sim.run import run_warnings
+from .sim.runspec import RunSpec, build_spec
+from .sim.scenario import Scenario, SimOptions
 
 __all__ = [
     "BASELINES", "BASE_KEY", "CUT_MARGIN", "DEFAULT_SENSOR", "MIN_ALTITUDE_M", "T_SS_FRACTION",
@@ -525,9 +525,9 @@ def _design_worker(item: tuple[tuple[str, ...], str]) -> list[_Designed]:
     """Design the candidates of ``item``'s texts, which differ only in
     ``[range_observer]`` (the slope tracker on and off), so that the regulator is
     designed once: for each ``(C sources or None, design figures, error or "")``."""
-    from bottomfollow.designer.controller.emit import render_controller
-    from bottomfollow.designer.design import run_design
-    from bottomfollow.designer.regulator import RegulatorError
+    from .controller.emit import render_controller
+    from .design import run_design
+    from .regulator import RegulatorError
 
     texts, name = item
     try:

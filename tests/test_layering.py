@@ -122,3 +122,41 @@ def test_no_dynamic_imports_and_no_c_in_python() -> None:
         text = path.read_text(encoding="utf-8")
         assert "import_module" not in text and "__import__" not in text, mod
         assert "#include" not in text, mod
+
+
+def _folder_target(path: Path, level: int, module: str | None) -> Path:
+    """Where a relative import points when the checkout's root is the package root."""
+    base = path.parent
+    for _ in range(level - 1):
+        base = base.parent
+    return base.joinpath(*module.split(".")) if module else base
+
+
+def test_imports_inside_the_folders_resolve_in_the_checkout() -> None:
+    """The folders are the import graph without an install (issue 22).
+
+    Inside ``designer/`` and ``codegen/`` every import of the package is relative,
+    and read with the checkout's root as the package (``designer/`` is
+    ``bottomfollow.designer``) each one lands on a file or folder of the checkout:
+    a tool that follows imports through the tree sees the layering above.
+    """
+    absolute, dangling = [], []
+    for folder in ("designer", "codegen"):
+        for path in (ROOT / folder).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and (
+                        node.module.startswith(("bottomfollow.designer", "bottomfollow.codegen"))):
+                    absolute.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+                elif isinstance(node, ast.Import):
+                    absolute += [f"{path.relative_to(ROOT)}:{node.lineno}" for a in node.names
+                                 if a.name.startswith("bottomfollow.")]
+                elif isinstance(node, ast.ImportFrom) and node.level:
+                    target = _folder_target(path, node.level, node.module)
+                    names = [target / a.name for a in node.names] if not node.module else []
+                    found = (target.with_suffix(".py").is_file() or (target / "__init__.py").is_file()
+                             or any(n.with_suffix(".py").is_file() or n.is_dir() for n in names))
+                    if not found:
+                        dangling.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert not absolute, "absolute imports of the package inside its folders:\n" + "\n".join(absolute)
+    assert not dangling, "relative imports that land on no file of the checkout:\n" + "\n".join(
+        dangling)

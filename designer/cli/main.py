@@ -16,12 +16,13 @@ from pathlib import Path
 from typing import Any
 
 from bottomfollow import __version__
-from bottomfollow.designer.cli import paper as paper_cmd
-from bottomfollow.designer.cli import sim as sim_cmd
-from bottomfollow.designer.cli import tune as tune_cmd
-from bottomfollow.designer.cli.output import OutputDirError, check_output_dir, write_output_dir
-from bottomfollow.designer.cli.progress import progress_lines
-from bottomfollow.designer.config import CollocationMethod, Config, ConfigError, load_config
+
+from ..config import CollocationMethod, Config, ConfigError, load_config
+from . import paper as paper_cmd
+from . import sim as sim_cmd
+from . import tune as tune_cmd
+from .output import OutputDirError, check_output_dir, write_output_dir
+from .progress import progress_lines
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -37,8 +38,8 @@ class _Parser(argparse.ArgumentParser):
 
 def design_files(cfg: Config, progress: Callable[[str], None] | None) -> tuple[dict[str, str], Any]:
     """Run the design and render every output file (nothing written yet)."""
-    from bottomfollow.designer.controller.emit import render_controller
-    from bottomfollow.designer.design import run_design
+    from ..controller.emit import render_controller
+    from ..design import run_design
 
     if cfg.method is CollocationMethod.PAPER:
         raise ConfigError(
@@ -111,8 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
-    from bottomfollow.designer.regulator import RegulatorError
-    from bottomfollow.designer.seabed import SeabedError
+    from ..regulator import RegulatorError
+    from ..seabed import SeabedError
 
     try:
         args = build_parser().parse_args(argv)

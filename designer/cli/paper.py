@@ -12,9 +12,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bottomfollow.designer.cli.output import check_output_dir, write_output_dir
-from bottomfollow.designer.cli.progress import progress_lines
-from bottomfollow.designer.config import ConfigError
+from ..config import ConfigError
+from .output import check_output_dir, write_output_dir
+from .progress import progress_lines
 
 
 def register(subparsers: Any) -> None:
@@ -35,7 +35,7 @@ def register(subparsers: Any) -> None:
 
 def cmd_paper(args: argparse.Namespace) -> int:
     """``bottomfollow paper [--out DIR] [--runs N]``."""
-    from bottomfollow.designer.report.paper import paper_files
+    from ..report.paper import paper_files
 
     runs = int(args.runs)
     if runs < 1:

@@ -18,9 +18,9 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from bottomfollow.designer.config import DEFAULT_SENSOR, Config, ConfigError, load_config
-from bottomfollow.designer.seabed import Seabed, resolve_seabed
-from bottomfollow.designer.sim import (
+from ..config import DEFAULT_SENSOR, Config, ConfigError, load_config
+from ..seabed import Seabed, resolve_seabed
+from ..sim import (
     BACKENDS,
     CONTROLLERS,
     PLANTS,
@@ -34,7 +34,7 @@ from bottomfollow.designer.sim import (
     sensors,
     simulate,
 )
-from bottomfollow.designer.sim.sixdof import SixDofParams
+from ..sim.sixdof import SixDofParams
 
 SEABED_HELP = ("'sinusoid' (the paper's 48 + 5 sin(0.2 x + pi/4)), 'portsmouth', 'bering', "
                "'monterey', 'monterey_flank' (shipped transects), a CSV file with columns "
@@ -159,7 +159,7 @@ def _plant_name(args: argparse.Namespace) -> str:
 def _design_if_needed(cfg: Config, controller: str) -> Any:
     if controller != "regulator":
         return None
-    from bottomfollow.designer.design import run_design
+    from ..design import run_design
 
     return run_design(cfg)
 

@@ -15,11 +15,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bottomfollow.designer.cli.output import check_output_dir, write_output_dir
-from bottomfollow.designer.cli.progress import progress_lines
-from bottomfollow.designer.config import ConfigError, load_config
-from bottomfollow.designer.sim import sensors
-from bottomfollow.designer.tune import DEFAULT_SENSOR, Criterion, TuneOptions
+from ..config import ConfigError, load_config
+from ..sim import sensors
+from ..tune import DEFAULT_SENSOR, Criterion, TuneOptions
+from .output import check_output_dir, write_output_dir
+from .progress import progress_lines
 
 #: The base configuration when ``--config`` is not given.
 DEFAULT_BASE = "real_seabed"
@@ -133,8 +133,8 @@ def command_line(args: argparse.Namespace) -> str:
 
 def cmd_tune(args: argparse.Namespace) -> int:
     """``bottomfollow tune SURVEY [--out DIR] ...``."""
-    from bottomfollow.designer.report.tune import count_wins, tune_files
-    from bottomfollow.designer.tune import tune
+    from ..report.tune import count_wins, tune_files
+    from ..tune import tune
 
     base = load_config(args.config)
     options = _options(args)

@@ -46,11 +46,11 @@ from typing import Protocol
 
 import numpy as np
 
-from bottomfollow.designer.config import Config
-from bottomfollow.designer.controller.flags import FLAGS
-from bottomfollow.designer.controller.observer import observer1_step
-from bottomfollow.designer.controller.params import THETA_EST_MAX_DEG
-from bottomfollow.designer.model import fp_parameters
+from ..config import Config
+from ..model import fp_parameters
+from .flags import FLAGS
+from .observer import observer1_step
+from .params import THETA_EST_MAX_DEG
 
 FLAG_U_SAT = FLAGS["U_SATURATED"]
 FLAG_Q_SAT = FLAGS["Q_SATURATED"]

@@ -7,8 +7,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from bottomfollow.codegen.render import render_params
-from bottomfollow.designer.controller.params import controller_params
+from ...codegen.render import render_params
+from .params import controller_params
 
 
 def render_controller(design: Any) -> dict[str, str]:

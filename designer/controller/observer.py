@@ -15,8 +15,8 @@ import math
 from collections.abc import Callable, Sequence
 from functools import cache
 
-from bottomfollow.codegen.printer import compile_python, print_c
-from bottomfollow.designer.model import fp_function
+from ...codegen.printer import compile_python, print_c
+from ..model import fp_function
 
 #: Name of the printed function (C and Python).
 FP_JAC_NAME = "bf_fp_jac"

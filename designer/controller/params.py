@@ -9,13 +9,13 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.codegen.render import canonical_json, params_digest
-from bottomfollow.designer.config import CollocationMethod
-from bottomfollow.designer.controller.flags import FLAG_DOCS, FLAGS
-from bottomfollow.designer.controller.observer import fp_jac_source
-from bottomfollow.designer.design.range_observer import range_params
-from bottomfollow.designer.model import fp_parameters
-from bottomfollow.designer.regulator import parity_coefficients
+from ...codegen.render import canonical_json, params_digest
+from ..config import CollocationMethod
+from ..design.range_observer import range_params
+from ..model import fp_parameters
+from ..regulator import parity_coefficients
+from .flags import FLAG_DOCS, FLAGS
+from .observer import fp_jac_source
 
 #: Members of ``struct bf_controller`` in order: name, C type, length (``None``: a
 #: scalar; ``"n_xi"``: 2N + 1; ``"n_xi2"``: (2N + 1)^2; ``"hist2"``: ``2 BF_HIST``) and

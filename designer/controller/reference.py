@@ -91,8 +91,8 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer.controller.observer import observer1_step
-from bottomfollow.designer.controller.params import STATE_MEMBERS, controller_params
+from .observer import observer1_step
+from .params import STATE_MEMBERS, controller_params
 
 
 def _basis(x: float, nodes: list[float], wts: list[float], tol: float) -> list[float]:

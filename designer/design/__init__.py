@@ -1,15 +1,15 @@
 """The off-line design of Algorithm 1: gains (:mod:`.gains`), the stability analysis
 of Section 4 (:mod:`.stability`) and the pipeline that runs every stage (:mod:`.pipeline`)."""
 
-from bottomfollow.designer.design.gains import GainSet, design_gains
-from bottomfollow.designer.design.pipeline import (
+from .gains import GainSet, design_gains
+from .pipeline import (
     Design,
     Progress,
     measure_residuals,
     regulator_hessian_q,
     run_design,
 )
-from bottomfollow.designer.design.stability import Stability, analyse
+from .stability import Stability, analyse
 
 __all__ = ["Design", "GainSet", "Progress", "Stability", "analyse", "design_gains",
            "measure_residuals", "regulator_hessian_q", "run_design"]

@@ -14,8 +14,8 @@ import control
 import numpy as np
 from scipy.signal import place_poles
 
-from bottomfollow.designer.config import Config, ConfigError, GainMode
-from bottomfollow.designer.model import Model
+from ..config import Config, ConfigError, GainMode
+from ..model import Model
 
 
 @dataclass(frozen=True)

@@ -15,14 +15,14 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer import regulator
-from bottomfollow.designer.config import CollocationMethod, Config
-from bottomfollow.designer.design.gains import GainSet, design_gains
-from bottomfollow.designer.design.range_observer import echo_loop_margins
-from bottomfollow.designer.design.stability import Stability, analyse
-from bottomfollow.designer.instruments import from_config, history_length
-from bottomfollow.designer.model import Model, build_model
-from bottomfollow.designer.regulator import RegulatorTable
+from .. import regulator
+from ..config import CollocationMethod, Config
+from ..instruments import from_config, history_length
+from ..model import Model, build_model
+from ..regulator import RegulatorTable
+from .gains import GainSet, design_gains
+from .range_observer import echo_loop_margins
+from .stability import Stability, analyse
 
 Progress = Callable[[str], None]
 

@@ -55,9 +55,9 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from bottomfollow.designer.config import Config
-from bottomfollow.designer.instruments import from_config, history_length, ping_steps
-from bottomfollow.designer.regulator import linear_regulator
+from ..config import Config
+from ..instruments import from_config, history_length, ping_steps
+from ..regulator import linear_regulator
 
 #: Floor of the covariance's diagonal (m^2): keeps it positive in single precision.
 P_MIN = 1.0e-9

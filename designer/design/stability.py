@@ -21,10 +21,10 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from bottomfollow.designer.config import Config
-from bottomfollow.designer.design.gains import GainSet
-from bottomfollow.designer.model import Model
-from bottomfollow.designer.regulator import linear_regulator
+from ..config import Config
+from ..model import Model
+from ..regulator import linear_regulator
+from .gains import GainSet
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The design model: the vertical-plane vehicle of eqs. (1), (2), (4), (7) and the
 exo-system of eq. (6), symbolically in CasADi (:mod:`.vertical`)."""
 
-from bottomfollow.designer.model.vertical import (
+from .vertical import (
     FP_PARAMETERS,
     Model,
     build_model,

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from bottomfollow.designer.config import Config
+from ..config import Config
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@
 methods (orbit, tensor Chebyshev, the paper's eq. 15 basis).
 """
 
-from bottomfollow.designer.regulator.collocation import (
+from .collocation import (
     NewtonSolver,
     RegulatorError,
     RegulatorTable,

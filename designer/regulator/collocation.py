@@ -31,9 +31,9 @@ import scipy.linalg
 import scipy.sparse as sp
 from scipy.stats import qmc
 
-from bottomfollow.designer.config import CollocationMethod, Config
-from bottomfollow.designer.model import Model
-from bottomfollow.designer.regulator import cheb
+from ..config import CollocationMethod, Config
+from ..model import Model
+from . import cheb
 
 
 class RegulatorError(RuntimeError):

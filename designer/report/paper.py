@@ -43,7 +43,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from bottomfollow.designer.config import (
+from ..config import (
     DEFAULT_SENSOR,
     TABLE2_K,
     TABLE2_L1,
@@ -53,9 +53,9 @@ from bottomfollow.designer.config import (
     GainMode,
     from_dict,
 )
-from bottomfollow.designer.controller.flags import FLAGS
-from bottomfollow.designer.design import Design, run_design
-from bottomfollow.designer.seabed import (
+from ..controller.flags import FLAGS
+from ..design import Design, run_design
+from ..seabed import (
     Seabed,
     bathymetry_dir,
     bering_transect,
@@ -66,8 +66,8 @@ from bottomfollow.designer.seabed import (
     random_transects,
     sinusoid,
 )
-from bottomfollow.designer.sim import Plant, SimOptions, SimResult, monte_carlo, simulate
-from bottomfollow.designer.sim.sixdof import SixDofParams
+from ..sim import Plant, SimOptions, SimResult, monte_carlo, simulate
+from ..sim.sixdof import SixDofParams
 
 #: The shipped example configurations :func:`paper_files` uses (keys of ``configs``).
 EXAMPLE_NAMES = ("paper_sinusoid", "paper_real", "real_seabed")

@@ -22,16 +22,16 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer.report.paper import Verdict
-from bottomfollow.designer.seabed import Seabed
-from bottomfollow.designer.sim.metrics import _json_clean
-from bottomfollow.designer.tune import (
+from ..seabed import Seabed
+from ..sim.metrics import _json_clean
+from ..tune import (
     BASE_KEY,
     BASELINES,
     T_SS_FRACTION,
     CandidateResult,
     TuneResult,
 )
+from .paper import Verdict
 
 __all__ = ["WIN_TARGET", "count_wins", "tune_files", "verdict_contact", "verdict_pitch",
            "verdict_wins_both"]

@@ -10,7 +10,7 @@ Modules, from the bottom up:
 * :mod:`.fourier` -- least-squares Fourier series of a window (the paper's Fig. 3).
 """
 
-from bottomfollow.designer.seabed.catalogue import (
+from .catalogue import (
     BATHYMETRY_ENV,
     MONTEREY_END_XY,
     MONTEREY_FLANK_END_XY,
@@ -22,10 +22,10 @@ from bottomfollow.designer.seabed.catalogue import (
     monterey_flank_transect,
     portsmouth_transect,
 )
-from bottomfollow.designer.seabed.fourier import FourierFit, fourier_fit
-from bottomfollow.designer.seabed.grid import Grid, cut_transect, load_grid, random_transects
-from bottomfollow.designer.seabed.io import load_csv
-from bottomfollow.designer.seabed.profile import (
+from .fourier import FourierFit, fourier_fit
+from .grid import Grid, cut_transect, load_grid, random_transects
+from .io import load_csv
+from .profile import (
     SINUSOID_AMPLITUDE_M,
     SINUSOID_MEAN_M,
     SINUSOID_PHASE_RAD,
@@ -36,7 +36,7 @@ from bottomfollow.designer.seabed.profile import (
     sinusoid_depth,
     sinusoid_slope,
 )
-from bottomfollow.designer.seabed.spec import resolve_seabed
+from .spec import resolve_seabed
 
 __all__ = [
     "BATHYMETRY_ENV",

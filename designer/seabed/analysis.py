@@ -27,9 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import welch
 
-from bottomfollow.designer.config import Collocation, Mission
-from bottomfollow.designer.seabed.grid import Grid, random_transects
-from bottomfollow.designer.seabed.profile import FloatArray, Seabed, SeabedError, _readonly
+from ..config import Collocation, Mission
+from .grid import Grid, random_transects
+from .profile import FloatArray, Seabed, SeabedError, _readonly
 
 #: Fraction of the slope variance below the vehicle cutoff that the followable band keeps.
 FOLLOW_FRACTION = 0.90

@@ -7,9 +7,9 @@ from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
-from bottomfollow.designer.seabed.grid import cut_transect, load_grid
-from bottomfollow.designer.seabed.io import load_csv
-from bottomfollow.designer.seabed.profile import (
+from .grid import cut_transect, load_grid
+from .io import load_csv
+from .profile import (
     Seabed,
     SeabedError,
 )

@@ -9,7 +9,7 @@ from typing import overload
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bottomfollow.designer.seabed.profile import (
+from .profile import (
     _UNIFORM_RTOL,
     FloatArray,
     Seabed,

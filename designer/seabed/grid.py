@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bottomfollow.designer.seabed.profile import (
+from .profile import (
     _COUNT_EPS,
     FloatArray,
     Seabed,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bottomfollow.designer.seabed.profile import (
+from .profile import (
     _COUNT_EPS,
     _UNIFORM_RTOL,
     Seabed,

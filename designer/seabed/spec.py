@@ -5,16 +5,16 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from bottomfollow.designer.seabed.catalogue import (
+from .catalogue import (
     bathymetry_dir,
     bering_transect,
     monterey_canyon_transect,
     monterey_flank_transect,
     portsmouth_transect,
 )
-from bottomfollow.designer.seabed.grid import cut_transect, load_grid
-from bottomfollow.designer.seabed.io import load_csv
-from bottomfollow.designer.seabed.profile import (
+from .grid import cut_transect, load_grid
+from .io import load_csv
+from .profile import (
     Seabed,
     SeabedError,
     sinusoid,

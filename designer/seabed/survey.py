@@ -64,8 +64,8 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer.seabed.grid import Grid, load_grid
-from bottomfollow.designer.seabed.profile import FloatArray, SeabedError
+from .grid import Grid, load_grid
+from .profile import FloatArray, SeabedError
 
 __all__ = ["BAG_NODATA", "read_survey", "read_survey_tiles"]
 

@@ -84,8 +84,8 @@ end, sources in ``csrc/``), :mod:`.controllers`, :mod:`.run` (:func:`simulate`),
 :mod:`.dask` and :mod:`.montecarlo`.
 """
 
-from bottomfollow.designer.sim.controllers import ControllerSetup, make_controller
-from bottomfollow.designer.sim.core import (
+from .controllers import ControllerSetup, make_controller
+from .core import (
     build_core,
     cache_dir,
     core_source,
@@ -93,19 +93,19 @@ from bottomfollow.designer.sim.core import (
     sixdof_rhs_c,
     sounder_cast_c,
 )
-from bottomfollow.designer.sim.dask import DASK_TIMEOUT_S, check_dask_address
-from bottomfollow.designer.sim.layout import CTRL_KIND, LOG_COLUMNS, M_FIELDS, P_FIELDS, M, P
-from bottomfollow.designer.sim.loop import run_python
-from bottomfollow.designer.sim.metrics import SimResult, finish_metrics
-from bottomfollow.designer.sim.montecarlo import (
+from .dask import DASK_TIMEOUT_S, check_dask_address
+from .layout import CTRL_KIND, LOG_COLUMNS, M_FIELDS, P_FIELDS, M, P
+from .loop import run_python
+from .metrics import SimResult, finish_metrics
+from .montecarlo import (
     MC_PARAMETERS,
     MonteCarloResult,
     monte_carlo,
     perturbed_vehicles,
 )
-from bottomfollow.designer.sim.run import simulate
-from bottomfollow.designer.sim.runspec import RunSpec, build_spec
-from bottomfollow.designer.sim.scenario import (
+from .run import simulate
+from .runspec import RunSpec, build_spec
+from .scenario import (
     BACKENDS,
     CONTROLLERS,
     PAPER_Z0,
@@ -116,8 +116,8 @@ from bottomfollow.designer.sim.scenario import (
     SimulationError,
     default_initial_depth,
 )
-from bottomfollow.designer.sim.sensors import PRESETS as SENSOR_PRESETS
-from bottomfollow.designer.sim.sensors import Ahrs, DepthSensor, EchoSounder, NoReturn, Sensors
+from .sensors import PRESETS as SENSOR_PRESETS
+from .sensors import Ahrs, DepthSensor, EchoSounder, NoReturn, Sensors
 
 __all__ = [
     "BACKENDS", "CONTROLLERS", "CTRL_KIND", "DASK_TIMEOUT_S", "LOG_COLUMNS",

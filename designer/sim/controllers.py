@@ -8,15 +8,15 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer.config import Config, ConfigError
-from bottomfollow.designer.controller import baselines as ctl
-from bottomfollow.designer.controller.emit import render_controller
-from bottomfollow.designer.controller.params import controller_params
-from bottomfollow.designer.controller.reference import ReferenceController
-from bottomfollow.designer.design import Design, run_design
-from bottomfollow.designer.design.gains import design_gains
-from bottomfollow.designer.model import build_model
-from bottomfollow.designer.sim.scenario import CONTROLLERS
+from ..config import Config, ConfigError
+from ..controller import baselines as ctl
+from ..controller.emit import render_controller
+from ..controller.params import controller_params
+from ..controller.reference import ReferenceController
+from ..design import Design, run_design
+from ..design.gains import design_gains
+from ..model import build_model
+from .scenario import CONTROLLERS
 
 # -------------------------------------------------------- controllers
 

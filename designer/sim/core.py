@@ -17,12 +17,12 @@ from typing import Any
 import numpy as np
 import platformdirs
 
-from bottomfollow.codegen.render import render_observer_header
-from bottomfollow.designer.controller.observer import fp_jac_source
-from bottomfollow.designer.sim.layout import LOG_COLUMNS, M_FIELDS, SIM_ABI, P, layout_header
-from bottomfollow.designer.sim.metrics import finish_metrics
-from bottomfollow.designer.sim.runspec import RunSpec
-from bottomfollow.designer.sim.scenario import SimulationError
+from ...codegen.render import render_observer_header
+from ..controller.observer import fp_jac_source
+from .layout import LOG_COLUMNS, M_FIELDS, SIM_ABI, P, layout_header
+from .metrics import finish_metrics
+from .runspec import RunSpec
+from .scenario import SimulationError
 
 #: The hand-written C of the core, compiled together (package data, ``csrc/``).
 CORE_SOURCES = ("sim_core.c", "plants.c", "baselines.c", "sensors.c")

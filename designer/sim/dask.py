@@ -7,9 +7,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from bottomfollow.designer.config import ConfigError
-from bottomfollow.designer.sim.core import _mc_worker, build_core, core_source
-from bottomfollow.designer.sim.scenario import SimulationError
+from ..config import ConfigError
+from .core import _mc_worker, build_core, core_source
+from .scenario import SimulationError
 
 
 def _mc_dask_worker(task: tuple[Any, ...]) -> list[tuple[int, dict[str, Any]]]:

@@ -6,9 +6,9 @@ baselines' parameter vectors, the flag bits, the log width, the ABI version)."""
 
 from __future__ import annotations
 
-from bottomfollow.designer.controller.baselines import PID_FIELDS, SIMPLE_FIELDS
-from bottomfollow.designer.controller.flags import c_defines
-from bottomfollow.designer.sim.sixdof import SD_FIELDS
+from ..controller.baselines import PID_FIELDS, SIMPLE_FIELDS
+from ..controller.flags import c_defines
+from .sixdof import SD_FIELDS
 
 #: Version of the core's C interface (``sim_abi_version``): bump it when the layouts change.
 SIM_ABI = 11

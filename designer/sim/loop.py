@@ -8,12 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer.sim.layout import LOG_COLUMNS, M_FIELDS, M, P
-from bottomfollow.designer.sim.metrics import _acc, _acc_init
-from bottomfollow.designer.sim.plants import _PyPlant
-from bottomfollow.designer.sim.runspec import RunSpec
-from bottomfollow.designer.sim.scenario import SimulationError
-from bottomfollow.designer.sim.sensors import delay_steps, measure
+from .layout import LOG_COLUMNS, M_FIELDS, M, P
+from .metrics import _acc, _acc_init
+from .plants import _PyPlant
+from .runspec import RunSpec
+from .scenario import SimulationError
+from .sensors import delay_steps, measure
 
 
 def tilt_factor(tilt: float) -> float:

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from bottomfollow.designer.sim.layout import M, P
-from bottomfollow.designer.sim.runspec import RunSpec
+from .layout import M, P
+from .runspec import RunSpec
 
 
 @dataclass

@@ -15,15 +15,15 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from bottomfollow.designer.config import Config, ConfigError, Vehicle
-from bottomfollow.designer.seabed import Seabed
-from bottomfollow.designer.sim.controllers import make_controller
-from bottomfollow.designer.sim.core import _mc_worker, build_core
-from bottomfollow.designer.sim.dask import _core_sha, _run_dask, check_dask_address
-from bottomfollow.designer.sim.metrics import _json_clean
-from bottomfollow.designer.sim.run import _resolve, run_warnings
-from bottomfollow.designer.sim.runspec import build_spec
-from bottomfollow.designer.sim.scenario import SimOptions
+from ..config import Config, ConfigError, Vehicle
+from ..seabed import Seabed
+from .controllers import make_controller
+from .core import _mc_worker, build_core
+from .dask import _core_sha, _run_dask, check_dask_address
+from .metrics import _json_clean
+from .run import _resolve, run_warnings
+from .runspec import build_spec
+from .scenario import SimOptions
 
 # ------------------------------------------------------------ Monte Carlo
 

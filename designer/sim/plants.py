@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
-from bottomfollow.designer.sim.layout import NCOMP, P
-from bottomfollow.designer.sim.runspec import RunSpec
-from bottomfollow.designer.sim.sensors import seabed_depth
+from .layout import NCOMP, P
+from .runspec import RunSpec
+from .sensors import seabed_depth
 
 # ----------------------------------------------------------- Python loop
 

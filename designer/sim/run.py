@@ -6,15 +6,15 @@ import math
 import time
 from typing import Any
 
-from bottomfollow.designer.config import Config, ConfigError
-from bottomfollow.designer.seabed import Seabed, resolve_seabed
-from bottomfollow.designer.sim.controllers import ControllerSetup, make_controller
-from bottomfollow.designer.sim.core import build_core, run_c
-from bottomfollow.designer.sim.layout import LOG_COLUMNS, P
-from bottomfollow.designer.sim.loop import run_python
-from bottomfollow.designer.sim.metrics import SimResult, finish_metrics
-from bottomfollow.designer.sim.runspec import RunSpec, build_spec
-from bottomfollow.designer.sim.scenario import BACKENDS, Plant, SimOptions, SimulationError
+from ..config import Config, ConfigError
+from ..seabed import Seabed, resolve_seabed
+from .controllers import ControllerSetup, make_controller
+from .core import build_core, run_c
+from .layout import LOG_COLUMNS, P
+from .loop import run_python
+from .metrics import SimResult, finish_metrics
+from .runspec import RunSpec, build_spec
+from .scenario import BACKENDS, Plant, SimOptions, SimulationError
 
 # ----------------------------------------------------------- front door
 

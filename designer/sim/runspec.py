@@ -7,13 +7,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bottomfollow.designer.config import Config, ConfigError
-from bottomfollow.designer.seabed import Seabed, SeabedError
-from bottomfollow.designer.sim import sensors as sns
-from bottomfollow.designer.sim.layout import CTRL_KIND, DSTRIDE, NCOMP, P_FIELDS
-from bottomfollow.designer.sim.scenario import Plant, Scenario, SimOptions, default_initial_depth
-from bottomfollow.designer.sim.sixdof import SD_FIELDS, SixDofParams
-from bottomfollow.designer.sim.sixdof import pack as pack_sixdof
+from ..config import Config, ConfigError
+from ..seabed import Seabed, SeabedError
+from . import sensors as sns
+from .layout import CTRL_KIND, DSTRIDE, NCOMP, P_FIELDS
+from .scenario import Plant, Scenario, SimOptions, default_initial_depth
+from .sixdof import SD_FIELDS, SixDofParams
+from .sixdof import pack as pack_sixdof
 
 
 def _dist_signals(scn: Scenario, rng: np.random.Generator) -> np.ndarray:
@@ -122,7 +122,7 @@ def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions
     if sensors.depth.noise_m > 0.0:
         nd = np.ascontiguousarray(nd + depth_noise)
     if seabed.analytic == "sinusoid":
-        from bottomfollow.designer.seabed import profile as sbm
+        from ..seabed import profile as sbm
         kind = 1.0
         sb_pars = (sbm.SINUSOID_MEAN_M, sbm.SINUSOID_AMPLITUDE_M, sbm.SINUSOID_WAVENUMBER,
                    sbm.SINUSOID_PHASE_RAD, 1.0)

@@ -9,10 +9,10 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
-from bottomfollow.designer.config import Config, ConfigError, Vehicle
-from bottomfollow.designer.seabed import Seabed
-from bottomfollow.designer.sim.sensors import Sensors
-from bottomfollow.designer.sim.sixdof import SixDofParams
+from ..config import Config, ConfigError, Vehicle
+from ..seabed import Seabed
+from .sensors import Sensors
+from .sixdof import SixDofParams
 
 CONTROLLERS = ("regulator", "simple", "pid")
 BACKENDS = ("auto", "c", "python")

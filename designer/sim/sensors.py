@@ -79,8 +79,8 @@ import math
 
 import numpy as np
 
-from bottomfollow.designer.config import ConfigError
-from bottomfollow.designer.instruments import (
+from ..config import ConfigError
+from ..instruments import (
     PRESETS,
     Ahrs,
     DepthSensor,
@@ -92,7 +92,7 @@ from bottomfollow.designer.instruments import (
     resolve,
     with_overrides,
 )
-from bottomfollow.designer.sim.layout import P
+from .layout import P
 
 #: Re-exported from :mod:`bottomfollow.designer.instruments` (their home).
 __all__ = ["PRESETS", "Ahrs", "DepthSensor", "EchoSounder", "NoReturn", "Sensors", "cast",

@@ -80,7 +80,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bottomfollow.designer.config import Autopilot, Vehicle
+from ..config import Autopilot, Vehicle
 
 #: Source of the REMUS 100 numbers (see the module docstring).
 FOSSEN_REMUS100 = ("Fossen, PythonVehicleSimulator remus100.py @ 7e1db8ed "
