@@ -12,6 +12,7 @@ from .catalogue import (
     monterey_flank_transect,
     portsmouth_transect,
 )
+from .families import FAMILY_NAMES, family_seabed
 from .grid import cut_transect, load_grid
 from .io import load_csv
 from .profile import (
@@ -44,6 +45,8 @@ def resolve_seabed(spec: str) -> Seabed:
         from a grid (:func:`load_grid`; a bare file name is looked up in the
         shipped bathymetry folder) between two points in grid-local metres,
         bilinear at 1 m spacing (:func:`cut_transect`);
+        ``family:NAME[:KEY=VALUE,...]``, a synthetic family
+        (:func:`.families.family_seabed`; NAME one of :data:`.families.FAMILY_NAMES`);
         or else the path of a CSV file for :func:`load_csv`.
 
     Returns
@@ -63,12 +66,15 @@ def resolve_seabed(spec: str) -> Seabed:
     factory = _NAMED.get(key.lower())
     if factory is not None:
         return factory()
+    if key.lower().startswith("family:"):
+        return family_seabed(key)
     if ".npz:" in key:
         return _grid_cut(key)
     if not Path(key).exists():
         raise SeabedError(f"{key}: file not found, and not a shipped seabed (one of "
-                          f"{', '.join(SEABED_NAMES)}; or a CSV file x_m,depth_m, or "
-                          "GRID.npz:X0,Y0:X1,Y1)")
+                          f"{', '.join(SEABED_NAMES)}; or a CSV file x_m,depth_m, "
+                          "GRID.npz:X0,Y0:X1,Y1, or family:NAME[:KEY=VALUE,...] with NAME one of "
+                          f"{', '.join(FAMILY_NAMES)})")
     return load_csv(key)
 
 
