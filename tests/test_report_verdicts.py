@@ -153,7 +153,7 @@ def test_shipped_examples_no_fallback() -> None:
     with pytest.raises(ConfigError):
         example_config("no_such_example")
     with pytest.raises(ConfigError):
-        paper._configs({"paper_sinusiod": example_config("paper_real")})
+        paper.runs._configs({"paper_sinusiod": example_config("paper_real")})
     cfg = example_config("paper_real")
     changed = dataclasses.replace(cfg, exo=dataclasses.replace(cfg.exo, T_x=50.0))
     assert "not a shipped file" in config_label(changed)
