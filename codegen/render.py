@@ -36,8 +36,29 @@ def canonical_json(params: dict[str, Any]) -> str:
     return json.dumps(params, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
+def numbers_only(value: Any) -> Any:
+    """``value`` without its strings: every ``str`` (a dict entry or a list item) left out.
+
+    What is left are the numbers (and booleans) and the keys that name them:
+    the controller's parameters without the version, the design name, the
+    documentation and the printed code (whose constants are numbers of their own).
+    """
+    if isinstance(value, dict):
+        return {k: numbers_only(v) for k, v in value.items() if not isinstance(v, str)}
+    if isinstance(value, list | tuple):
+        return [numbers_only(v) for v in value if not isinstance(v, str)]
+    return value
+
+
 def params_digest(params: dict[str, Any]) -> str:
-    """SHA-256 (hex) of :func:`canonical_json`: the design's fingerprint."""
+    """SHA-256 (hex) of the canonical JSON of :func:`numbers_only` of ``params``: the
+    design's fingerprint (``BF_PARAMS_SHA256``), the same for the same numbers."""
+    return hashlib.sha256(canonical_json(numbers_only(params)).encode("utf-8")).hexdigest()
+
+
+def build_id(params: dict[str, Any]) -> str:
+    """SHA-256 (hex) of :func:`canonical_json` of all of ``params`` (``BF_BUILD_ID``):
+    the version, the design name and the documentation included."""
     return hashlib.sha256(canonical_json(params).encode("utf-8")).hexdigest()
 
 
@@ -72,6 +93,7 @@ def _preamble(template: str, params: dict[str, Any], digest: str, comment: str) 
         f"Design: config \"{_safe(params['name'])}\", N = {params['N']}, "
         f"method {params['method']}, table {_table_size(params)}",
         f"Controller parameters SHA-256: {digest}",
+        f"Build id: {build_id(params)}",
     ]
     if comment == "c":
         return "/*\n" + "".join(f" * {ln}\n" for ln in lines) + " */"
@@ -125,7 +147,7 @@ def _state_rows(params: dict[str, Any]) -> list[dict[str, str]]:
 
 
 def render_params(params: dict[str, Any]) -> dict[str, str]:
-    """Render the C files from :func:`designer.reference.controller_params` output.
+    """Render the C files from :func:`bottomfollow.designer.controller.params.controller_params`.
 
     Returns
     -------
@@ -138,6 +160,7 @@ def render_params(params: dict[str, Any]) -> dict[str, str]:
     common = {
         "p": params,
         "sha256": digest,
+        "build_id": build_id(params),
         "flags": _flag_rows(params),
         "state": _state_rows(params),
         "version_string": (f"bottomfollow {_safe(params['version'])} "

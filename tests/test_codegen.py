@@ -56,7 +56,7 @@ import numpy as np
 import pytest
 
 import c_harness as ch
-from bottomfollow.codegen.render import OUTPUTS, render_params
+from bottomfollow.codegen.render import OUTPUTS, build_id, render_params
 from bottomfollow.designer import regulator
 from bottomfollow.designer.controller.emit import render_controller, write_controller
 from bottomfollow.designer.controller.flags import FLAGS
@@ -208,6 +208,24 @@ def test_generated_c_follows_the_rules(which: str, request: pytest.FixtureReques
         code = re.sub(r"BF_R\([^()]*\)", "", code)
         bare = re.findall(r"\b\d+\.\d*(?:[eE][-+]?\d+)?|\b\d+[eE][-+]?\d+", code)
         assert not bare, bare[:5]
+
+
+def test_params_digest_hashes_the_numbers_and_build_id_everything(paper: Design) -> None:
+    """BF_PARAMS_SHA256 is the same for the same numbers (name, version, docs aside) and
+    changes with any number; BF_BUILD_ID changes with the name and the docs too."""
+    p = controller_params(paper)
+    renamed = {**p, "name": "other", "version": "9.9.9",
+               "flag_docs": {k: "changed" for k in p["flag_docs"]}}
+    assert params_digest(renamed) == params_digest(p)
+    assert build_id(renamed) != build_id(p)
+    assert build_id({**p, "flag_docs": renamed["flag_docs"]}) != build_id(p)
+    nudged = {**p, "h_d": math.nextafter(p["h_d"], math.inf)}
+    assert params_digest(nudged) != params_digest(p)
+    table = {**p, "table": {**p["table"], "n_s": p["table"]["n_s"] + 1}}
+    assert params_digest(table) != params_digest(p)
+    h = render_params(p)["bf_controller.h"]
+    assert f'#define BF_PARAMS_SHA256 "{params_digest(p)}"' in h
+    assert f'#define BF_BUILD_ID "{build_id(p)}"' in h
 
 
 def test_params_are_plain_data_and_observer_matrices_are_backward_euler(paper: Design) -> None:

@@ -164,7 +164,7 @@ def test_flow_derivative_matches_finite_difference(default_design) -> None:  # t
                                pytest.param(3, marks=pytest.mark.slow)])
 def test_harmonics_design(N: int, request: pytest.FixtureRequest) -> None:
     """N = 1, 2, 3 design successfully (LQR gains; tensor Chebyshev for N >= 2).
-    N = 2 is the session's ``n2`` design (about 15 s); N = 3 takes about 60 s."""
+    N = 2 is the session's ``n2`` design (about 15 s); N = 3 takes about 16 s (README, N = 3)."""
     cfg = default_config()
     cfg = dataclasses.replace(cfg, exo=Exo(N=N, T_x=100.0, amplitude=8.0),
                               gains=dataclasses.replace(cfg.gains, mode=GainMode.LQR))

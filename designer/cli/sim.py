@@ -63,8 +63,9 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    "config, a 2 cm/s vertical current, 5 %% altimeter dropouts and 1 %% outliers")
     p.add_argument("--plant", default="vertical", choices=PLANTS,
                    help="vertical (default: the vertical-plane model with first-order "
-                   "autopilots, eqs. 1, 2, 18) or 6dof (the 6-DOF vehicle of designer/sixdof.py "
-                   "with its surge, pitch-rate and heading inner loops, REMUS 100 numbers; C "
+                   "autopilots, eqs. 1, 2, 18) or 6dof (the 6-DOF vehicle of "
+                   "designer/sim/sixdof.py with its surge, pitch-rate and heading inner loops, "
+                   "REMUS 100 numbers; C "
                    "back end) or 6dof-paper (the same with the paper's autopilot assumptions: "
                    "fin authority, pure pitch moment, fast thrust; see README)")
     p.add_argument("--sensor", default=None, metavar="NAME",

@@ -17,7 +17,9 @@ measurement with the time-varying output row ``H(d) = F exp(S d / V_d)``, not of
 that row:
 
 * predict every control period: ``xi <- Phi xi``, ``P <- Phi P Phi^T + Q dt``,
-  ``Phi = exp(S dt)``;
+  ``Phi = exp(S dt)`` with each harmonic block damped by
+  ``rho = exp(-harmonic_damping dt V_d / T_x)`` (``rho`` times the rotation by
+  ``Omega_i V_d dt``; the mean depth is not damped);
 * update on a valid sample: ``nu = z_pt - H xi``, ``s = H P H^T + sigma(r)^2``,
   ``k = P H^T / s``, ``xi <- xi + k nu``, ``P <- P - s k k^T``.
 
@@ -81,7 +83,8 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         ``mount``, ``half_beam`` (rad), ``range_max`` (m), ``two_over_c`` (s/m),
         ``delay`` (s), ``hist`` (``BF_HIST``), ``spread`` (control periods per ping:
         each Kalman correction is applied over that many, so that the pings' steps
-        in the estimate do not become steps of ``q_ref``), ``Phi`` (``exp(S dt)``, row-major
+        in the estimate do not become steps of ``q_ref``), ``Phi`` (``exp(S dt)`` with the
+        harmonic blocks damped by ``exp(-harmonic_damping dt V_d / T_x)``, row-major
         nested lists), ``q_dt`` (diagonal of ``Q dt``, m^2), ``p0`` (diagonal of the
         initial covariance, m^2), ``Omega`` (harmonic wavenumbers, rad/m),
         ``sigma0`` (m), ``sigma_rel`` (-), ``floor_sigmas``, ``gate_sigmas``,

@@ -27,7 +27,7 @@ P_FIELDS = (
     "x0", "z0", "w0", "th0", "u0", "q0",
     "h_d", "t_ss", "t_end", "seabed_kind", "sb_mean", "sb_amp", "sb_k", "sb_phase", "sb_dx",
     "ctrl", "has_dist", "z_abort", "q_max",
-    # 6-DOF plant (designer/sixdof.py): 0 = vertical plane, 1 = 6-DOF; then its
+    # 6-DOF plant (designer/sim/sixdof.py): 0 = vertical plane, 1 = 6-DOF; then its
     # packed parameters (layout sixdof.SD_FIELDS; zeros for the vertical plant)
     "plant", *(f"sd_{name}" for name in SD_FIELDS),
     # sensors (designer/sim/sensors.py, pack): control steps per depth sample; the

@@ -82,7 +82,7 @@ double seabed_depth(const seabed_t *sb, double x)
 }
 
 /* ----------------------------------------------------- 6-DOF plant
-   designer/sixdof.py: state [x y z phi theta psi u v w p q r delta_s delta_r T],
+   designer/sim/sixdof.py: state [x y z phi theta psi u v w p q r delta_s delta_r T],
    inner loops (pitch rate -> stern planes, surge -> thrust, heading -> rudder)
    evaluated inside the right-hand side (plant rate). sp = P + P_sd_M00. */
 #define SDM(i, j) sp[SD_M00 + 6 * (i) + (j)]
