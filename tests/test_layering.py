@@ -153,10 +153,12 @@ def test_imports_inside_the_folders_resolve_in_the_checkout() -> None:
                 elif isinstance(node, ast.ImportFrom) and node.level:
                     target = _folder_target(path, node.level, node.module)
                     names = [target / a.name for a in node.names] if not node.module else []
-                    found = (target.with_suffix(".py").is_file() or (target / "__init__.py").is_file()
+                    found = (target.with_suffix(".py").is_file()
+                             or (target / "__init__.py").is_file()
                              or any(n.with_suffix(".py").is_file() or n.is_dir() for n in names))
                     if not found:
                         dangling.append(f"{path.relative_to(ROOT)}:{node.lineno}")
-    assert not absolute, "absolute imports of the package inside its folders:\n" + "\n".join(absolute)
+    assert not absolute, "absolute imports of the package inside its folders:\n" + "\n".join(
+        absolute)
     assert not dangling, "relative imports that land on no file of the checkout:\n" + "\n".join(
         dangling)
