@@ -18,9 +18,6 @@ from typing import Any
 from bottomfollow import __version__
 
 from ..config import CollocationMethod, Config, ConfigError, load_config
-from . import paper as paper_cmd
-from . import sim as sim_cmd
-from . import tune as tune_cmd
 from .output import OutputDirError, check_output_dir, write_output_dir
 from .progress import progress_lines
 
@@ -91,6 +88,12 @@ def cmd_design(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
+    # the subcommands' modules import numpy, CasADi and the simulator: only here, so
+    # that ``bottomfollow --version`` (answered by :func:`main` before) stays quick
+    from . import paper as paper_cmd
+    from . import sim as sim_cmd
+    from . import tune as tune_cmd
+
     p = _Parser(prog="bottomfollow", description="Design, simulate and generate the "
                 "bottom-following output regulator of a small AUV.")
     p.add_argument("--version", action="version", version=f"bottomfollow {__version__}")
@@ -112,6 +115,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
+    if list(sys.argv[1:] if argv is None else argv) == ["--version"]:
+        # what the parser's --version prints, without importing the subcommands
+        print(f"bottomfollow {__version__}")
+        return EXIT_OK
     from ..regulator import RegulatorError
     from ..seabed import SeabedError
 

@@ -10,9 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
-from scipy.signal import place_poles
 
 from ..config import Config, ConfigError, GainMode
 from ..model import Model
@@ -73,6 +71,8 @@ def lqr_gains(cfg: Config, model: Model) -> tuple[np.ndarray, np.ndarray, np.nda
     only ``xi``), so with diagonal weights the observer Riccati equation
     decouples and ``L1``, ``L2`` have the block structure of eq. (11).
     """
+    import control  # 3 s to import (scipy.signal, matplotlib): only for LQR gains
+
     g = cfg.gains
     G, _, _ = control.lqr(model.A_p, model.B_p, np.diag(g.Q_K), np.array([[g.R_K]]))
     K = -np.asarray(G).ravel()
@@ -116,6 +116,8 @@ def placed_L2(model: Model, poles: tuple[float, ...]) -> np.ndarray:
         (the gain grows like ``(pole / Omega_1)^(2N)``, so fast poles for
         ``N >= 2`` are ill-conditioned).
     """
+    from scipy.signal import place_poles  # scipy.signal costs 1 s to import: only here
+
     n = model.n_xi
     try:
         res = place_poles(model.S.T, model.F.reshape(n, 1), np.asarray(poles, dtype=float))

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .. import regulator
 from ..config import CollocationMethod, Config
@@ -204,12 +205,17 @@ def run_design(cfg: Config, progress: Progress | None = None) -> Design:
         say(f"[{name}] done in {timing[name]:.2f} s")
         return out
 
-    model = stage("model", lambda: build_model(cfg))
-    gains = stage("gains", lambda: design_gains(cfg, model))
-    table = stage("collocation", lambda: regulator.solve(cfg, model, say))
-    residuals = stage("residuals", lambda: measure_residuals(cfg, model, table))
-    hq = regulator_hessian_q(table, model, gains.K)
-    stab = stage("stability", lambda: analyse(cfg, model, gains, hq))
-    echo = stage("echo loop", lambda: echo_loop_margins(cfg, model, gains))
+    # every matrix of the design is small (at most a few dozen rows): one BLAS thread.
+    # A multi-threaded BLAS spends its time handing them between threads, and while
+    # another process holds the other core the stability stage became 25-40 times
+    # slower (issue 22, item 6; `python -m benchmarks.blas_threads` measures it)
+    with threadpool_limits(limits=1, user_api="blas"):
+        model = stage("model", lambda: build_model(cfg))
+        gains = stage("gains", lambda: design_gains(cfg, model))
+        table = stage("collocation", lambda: regulator.solve(cfg, model, say))
+        residuals = stage("residuals", lambda: measure_residuals(cfg, model, table))
+        hq = regulator_hessian_q(table, model, gains.K)
+        stab = stage("stability", lambda: analyse(cfg, model, gains, hq))
+        echo = stage("echo loop", lambda: echo_loop_margins(cfg, model, gains))
     timing["total"] = time.perf_counter() - t_all
     return Design(cfg, model, gains, table, stab, residuals, timing, echo)

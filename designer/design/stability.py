@@ -150,13 +150,26 @@ def _blocks(cl: dict[str, Any], lam_u: float, lam_q: float) -> dict[str, np.ndar
     }
 
 
+def spectral_norms(E: np.ndarray) -> np.ndarray:
+    """``||E_k||_2`` of a stack of real matrices ``E`` (shape ``(m, n, n)``), batched.
+
+    The square root of the largest eigenvalue of ``E_k^T E_k`` (one batched
+    symmetric eigenvalue call; three times faster than a batched SVD for the
+    small matrices of the stability stage, equal to it to rounding).
+    """
+    G = np.swapaxes(E, 1, 2) @ E
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, -1], 0.0))
+
+
 def expm_norm_integral(A: np.ndarray) -> float:
     """``int_0^inf ||exp(A t)||_2 dt`` for Hurwitz ``A`` (trapezoid on a log grid).
 
-    ``exp(A t)`` is evaluated for the whole grid at once from the
+    ``exp(A t)`` is evaluated for the whole grid at once: from the
     eigendecomposition when ``A`` is well diagonalisable (``cond(V) < 1e8``),
-    by ``scipy.linalg.expm`` otherwise. The horizon is ``40 / min(-Re eig)``
-    (decay ``e^-40``); the grid is refined until two estimates agree to 1e-6.
+    else by one batched ``scipy.linalg.expm`` call on the stack ``A t_k``. The
+    horizon is ``40 / min(-Re eig)`` (decay ``e^-40``); the grid (and ``t = 0``,
+    where the norm is 1) is refined by halving its log steps until two estimates
+    agree to 1e-6.
     """
     lam, V = np.linalg.eig(A)
     rate = float(np.min(-lam.real))
@@ -166,19 +179,26 @@ def expm_norm_integral(A: np.ndarray) -> float:
     Vi = np.linalg.inv(V) if diag else None
 
     def norms(t: np.ndarray) -> np.ndarray:
-        if Vi is not None:
-            E = np.einsum("ij,tj,jk->tik", V, np.exp(np.outer(t, lam)), Vi)
-            return np.linalg.norm(E, ord=2, axis=(1, 2))
-        return np.array([np.linalg.norm(scipy.linalg.expm(A * tk), 2) for tk in t])
+        if Vi is not None:  # V diag(exp(lam t)) V^-1, real up to rounding
+            E = ((V[None, :, :] * np.exp(np.outer(t, lam))[:, None, :]) @ Vi).real
+        else:
+            E = scipy.linalg.expm(A[None, :, :] * t[:, None, None])
+        return spectral_norms(E)
 
-    prev = None
-    est = 0.0
-    for npts in (2000, 4000, 8000, 16000):
-        t = np.concatenate([[0.0], np.geomspace(1e-3 / fast, t_end, npts)])
-        est = float(np.trapezoid(norms(t), t))
-        if prev is not None and abs(est - prev) <= 1e-6 * abs(est):
+    # log grid of 2000 steps, each refinement halving them: the new points are the
+    # geometric midpoints, so earlier norms are kept (at most 16,001 evaluations)
+    t = np.geomspace(1e-3 / fast, t_end, 2001)
+    n = norms(t)
+    est = float(np.trapezoid(np.concatenate([[1.0], n]), np.concatenate([[0.0], t])))
+    for _ in range(3):
+        mid = np.sqrt(t[:-1] * t[1:])
+        t2, n2 = np.empty(2 * t.size - 1), np.empty(2 * t.size - 1)
+        t2[0::2], t2[1::2] = t, mid
+        n2[0::2], n2[1::2] = n, norms(mid)
+        t, n, prev = t2, n2, est
+        est = float(np.trapezoid(np.concatenate([[1.0], n]), np.concatenate([[0.0], t])))
+        if abs(est - prev) <= 1e-6 * abs(est):
             break
-        prev = est
     return est
 
 

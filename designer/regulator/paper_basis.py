@@ -11,7 +11,6 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from scipy.stats import qmc
 
 from ..config import CollocationMethod, Config
 from ..model import Model
@@ -65,6 +64,8 @@ def solve_paper(cfg: Config, model: Model) -> RegulatorTable:
 def _halton(n: int, d: int) -> np.ndarray:
     """The first ``n`` points of the unscrambled Halton sequence in ``[0, 1)^d``, skipping
     the origin (``scipy.stats.qmc.Halton``), so that every coordinate differs."""
+    from scipy.stats import qmc  # scipy.stats takes 1-2 s to import: only here
+
     seq = qmc.Halton(d=d, scramble=False)
     seq.fast_forward(1)
     return np.asarray(seq.random(n))

@@ -25,7 +25,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import welch
 
 from ..config import Collocation, Mission
 from .grid import Grid, random_transects
@@ -307,6 +306,8 @@ def along_track_spectrum(
         raise SeabedError(f"seabed spectrum: nperseg must be in [8, {n_min}] (shortest cut), "
                           f"got {nperseg!r}")
     speed = Mission().V_d if V_d is None else _positive_float(V_d, "V_d", "seabed spectrum")
+    from scipy.signal import welch  # scipy.signal takes 1 s to import: only here
+
     total = None
     weight = 0
     for c in cuts:

@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from ..config import Config, ConfigError, Vehicle
 from ..seabed import Seabed
@@ -156,6 +155,8 @@ def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 
              for i, v in enumerate(vehicles)]
     warnings = run_warnings(cfg, sb, specs[0])
     tol = o.converge_tol if o.converge_tol is not None else 0.5 * cfg.mission.h_d
+    from tqdm import tqdm  # only for a campaign (not at import)
+
     show = sys.stderr.isatty() if progress is None else progress
     bar = tqdm(total=runs, desc="montecarlo", unit="run", disable=not show, file=sys.stderr,
                leave=True)

@@ -1,0 +1,80 @@
+"""Start-up time of the command line: ``bottomfollow --version`` and ``bottomfollow design``.
+
+Run ``python -m benchmarks.cli_timing [--quick]``. Each command is started as a
+fresh process (the console script beside ``sys.executable``, else ``python -m
+bottomfollow``) from a temporary folder, after one warm-up run that fills the
+byte-code and disk caches; the figure is the median wall time of the repeats.
+Targets (issue 22, item 3): ``--version`` under 0.5 s (it imports nothing of
+the design), ``design`` (the default configuration, written to a temporary
+folder) under 1.5 s, imports and the design itself included: python-control,
+matplotlib, ``scipy.signal`` and ``scipy.stats`` are imported only by the
+commands that use them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks.common import Section, fmt_s, run, verdict
+
+TARGET_VERSION_S = 0.5
+TARGET_DESIGN_S = 1.5
+#: Repeats (after the warm-up) of each command: full run / ``--quick``.
+REPEATS = {False: 7, True: 3}
+
+
+def command() -> list[str]:
+    """The console script installed beside the interpreter, else ``python -m bottomfollow``."""
+    script = Path(sys.executable).parent / "bottomfollow"
+    return [str(script)] if script.is_file() else [sys.executable, "-m", "bottomfollow"]
+
+
+def wall_times(args: list[str], repeats: int, cwd: Path) -> list[float]:
+    """Wall time (s) of ``repeats`` runs of the CLI with ``args``, after one warm-up run."""
+    cmd = [*command(), *args]
+    run(cmd, cwd=cwd, timeout=120.0)
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run(cmd, cwd=cwd, timeout=120.0)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def run_section(quick: bool = False) -> Section:
+    """Both start-up figures as one section (``cli``)."""
+    sec = Section("cli")
+    reps = REPEATS[quick]
+    with tempfile.TemporaryDirectory(prefix="bf_cli_") as tmp:
+        work = Path(tmp)
+        cases = [("bottomfollow --version", ["--version"], TARGET_VERSION_S),
+                 ("bottomfollow design (default configuration)",
+                  ["design", "--out", str(work / "design")], TARGET_DESIGN_S)]
+        for label, args, target in cases:
+            walls = wall_times(args, reps, work)
+            med = statistics.median(walls)
+            sec.data[label] = {"walls_s": walls, "median_s": med, "command": command() + args}
+            sec.add(f"{label}: wall time, fresh process (median of {reps}; min "
+                    f"{min(walls):.2f} s, max {max(walls):.2f} s)", fmt_s(med),
+                    f"< {target:g} s", verdict(med < target))
+    return sec
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the two figures."""
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.cli_timing", description=__doc__)
+    ap.add_argument("--quick", action="store_true", help=f"{REPEATS[True]} repeats, not "
+                    f"{REPEATS[False]}")
+    args = ap.parse_args(argv)
+    for r in run_section(args.quick).rows:
+        print(f"{r.metric}: {r.value} (target {r.target}: {r.status})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
