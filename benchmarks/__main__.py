@@ -11,16 +11,23 @@ Runs, in order:
    per ``bf_step``, double and float, sizes; the Python reference and a
    CasADi-generated baseline side by side (:mod:`benchmarks.c_step`);
 4. closed-loop simulation speed and Monte Carlo throughput
-   (:mod:`benchmarks.simulation`).
+   (:mod:`benchmarks.simulation`);
+5. start-up of the command line, ``bottomfollow --version`` and ``bottomfollow
+   design`` in fresh processes (:mod:`benchmarks.cli_timing`);
+6. (full run only) the stability and echo-loop stages on one BLAS thread and
+   on all cores, idle and beside busy processes (:mod:`benchmarks.blas_threads`),
+   and ``bottomfollow tune`` on the Portsmouth survey (:mod:`benchmarks.tune_timing`).
 
 Writes ``benchmarks/results/results.json`` (every figure, the raw data and
 the machine), ``benchmarks/results/results.md`` (the table) and
 ``benchmarks/results/design_timing.json`` (as ``python -m
 benchmarks.design_timing``), and prints the table. ``--quick`` (CI, seconds):
-N = 1 only, a coarse grid sweep, short C runs with gcc only, and a 4-run
-Monte Carlo extrapolated to 100 runs. Exit status 0 whatever the figures
-(they are reported, not asserted) unless ``--strict`` is given, then 1 if a
-target fails; 2 on bad usage.
+N = 1 only, a coarse grid sweep, short C runs with gcc only, a 4-run
+Monte Carlo extrapolated to 100 runs, and 3 repeats of each CLI start-up.
+A benchmark that raises becomes a ``CRASHED`` row (with the traceback on
+stderr) and the others still run. Exit status 0 whatever the figures (they
+are reported, not asserted) unless ``--strict`` is given, then 1 if a target
+fails or a benchmark crashed (CI runs ``--quick --strict``); 2 on bad usage.
 """
 
 from __future__ import annotations
@@ -35,8 +42,17 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from benchmarks import c_step, design_grid, design_timing, simulation
+from benchmarks import (
+    blas_threads,
+    c_step,
+    cli_timing,
+    design_grid,
+    design_timing,
+    simulation,
+    tune_timing,
+)
 from benchmarks.common import (
+    CRASH,
     FAIL,
     PASS,
     RESULTS_DIR,
@@ -55,7 +71,7 @@ def _say(msg: str) -> None:
 
 
 def _guarded(name: str, fn: Callable[[], Section]) -> Section:
-    """Run one benchmark; a crash becomes a skipped row (with the traceback on stderr)."""
+    """Run one benchmark; a crash becomes a ``CRASHED`` row (with the traceback on stderr)."""
     t0 = time.perf_counter()
     _say(f"[benchmarks] {name} ...")
     try:
@@ -63,7 +79,7 @@ def _guarded(name: str, fn: Callable[[], Section]) -> Section:
     except Exception as exc:  # one broken part must not hide the others' figures
         traceback.print_exc()
         sec = Section(name)
-        sec.skip(name, f"benchmark failed: {exc!r}")
+        sec.crash(name, exc)
     _say(f"[benchmarks] {name} done in {time.perf_counter() - t0:.1f} s")
     return sec
 
@@ -77,8 +93,7 @@ def design_section(Ns: tuple[int, ...], designs: dict[int, Any]) -> Section:
             row, d = design_timing.measure_design(N)
         except Exception as exc:  # e.g. RegulatorError: report, keep the other N
             traceback.print_exc()
-            sec.skip(f"N={N} design", f"design failed: {exc!r}",
-                     f"< {design_timing.TARGET_S[N]:g} s")
+            sec.crash(f"N={N} design", exc, f"< {design_timing.TARGET_S[N]:g} s")
             continue
         rows.append(row)
         designs[N] = d
@@ -123,7 +138,8 @@ def write_results(sections: list[Section], machine: dict[str, Any], args: argpar
     rows: list[Row] = [r for s in sections for r in s.rows]
     rows.append(Row("all", "benchmark wall time" + (" (--quick)" if args.quick else ""),
                     fmt_s(wall_s)))
-    failed = [r for r in rows if r.status == FAIL]
+    failed = [r for r in rows if r.status in (FAIL, CRASH)]
+    crashed = [r for r in rows if r.status == CRASH]
     passed = [r for r in rows if r.status == PASS]
     notes = [n for s in sections for n in s.notes]
     head = [
@@ -133,7 +149,8 @@ def write_results(sections: list[Section], machine: dict[str, Any], args: argpar
         f"{machine['load_average_at_start']}.",
         "",
         f"Command: `python -m benchmarks{' --quick' if args.quick else ''}`; "
-        f"{len(passed)} targets pass, {len(failed)} fail.",
+        f"{len(passed)} targets pass, {len(failed) - len(crashed)} fail, "
+        f"{len(crashed)} benchmark parts crashed.",
         "",
         "",
     ]
@@ -180,7 +197,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="CI mode: N = 1, short runs (seconds)")
-    ap.add_argument("--strict", action="store_true", help="exit 1 if any target fails")
+    ap.add_argument("--strict", action="store_true",
+                    help="exit 1 if any target fails or any benchmark crashes")
     ap.add_argument("--out", type=Path, default=RESULTS_DIR,
                     help=f"output directory (default: {RESULTS_DIR})")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
@@ -198,13 +216,18 @@ def main(argv: list[str] | None = None) -> int:
                                  lambda: simulation.run(designs[1], quick=args.quick)))
     else:
         sec = Section("simulation")
-        sec.skip("closed-loop simulation", "no N=1 design (the design benchmark failed)")
+        sec.crash("closed-loop simulation",
+                  RuntimeError("no N=1 design (the design benchmark failed)"))
         sections.append(sec)
+    sections.append(_guarded("cli", lambda: cli_timing.run_section(quick=args.quick)))
+    if not args.quick:
+        sections.append(_guarded("BLAS threads", blas_threads.run_section))
+        sections.append(_guarded("tune", tune_timing.run_section))
     wall = time.perf_counter() - t0
     js, md_path, md = write_results(sections, machine, args, wall, args.out)
     print(md)
     print(f"written: {js}, {md_path}")
-    failed = any(r.status == FAIL for s in sections for r in s.rows)
+    failed = any(r.status in (FAIL, CRASH) for s in sections for r in s.rows)
     return 1 if (args.strict and failed) else 0
 
 

@@ -18,6 +18,8 @@ RESULTS_DIR = Path(__file__).resolve().parent / "results"
 PASS = "pass"
 FAIL = "FAIL"
 SKIP = "skipped"
+#: A benchmark (or one part of it) raised: no figure, and ``--strict`` fails.
+CRASH = "CRASHED"
 
 
 @dataclass
@@ -35,7 +37,8 @@ class Row:
     target : str
         The acceptance target, empty for an informative figure.
     status : str
-        ``pass``, ``FAIL``, ``skipped`` or empty (no target).
+        ``pass``, ``FAIL``, ``skipped`` (a tool is missing, or a part is left out on
+        purpose), ``CRASHED`` (the benchmark raised) or empty (no target).
     """
 
     area: str
@@ -62,6 +65,11 @@ class Section:
         """Append a row for a part that could not run, saying why."""
         self.rows.append(Row(self.name, metric, why, target, SKIP))
         self.notes.append(f"{metric}: {why}")
+
+    def crash(self, metric: str, exc: BaseException, target: str = "") -> None:
+        """Append a row for a part that raised ``exc`` (the caller printed the traceback)."""
+        self.rows.append(Row(self.name, metric, f"benchmark failed: {exc!r}", target, CRASH))
+        self.notes.append(f"{metric}: crashed with {exc!r}")
 
     def to_json(self) -> dict[str, Any]:
         """Plain data for ``results.json``."""

@@ -11,8 +11,8 @@ the shipped Bering Sea transect, nominal scenario, ``t_f = 1000 s``:
   time, runs per second); target 100 runs under 50 s. ``--quick`` runs 4 runs
   per setting and extrapolates to 100 (marked as such).
 
-If the module or a function is missing, or a run fails, the part is skipped
-with the reason instead of a number.
+If a run raises, its row says so (``CRASHED``, which fails ``--strict``) instead
+of giving a number; the other parts still run.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 import statistics
 import time
+import traceback
 from typing import Any
 
 from benchmarks.common import Section, fmt_s, verdict
@@ -83,7 +84,8 @@ def run(design: Any, quick: bool = False) -> Section:
         sec.add("1000 s closed loop: converged / e_ss_inf",
                 f"{res.metrics['converged']} / {res.metrics['e_ss_inf']:.3f} m")
     except Exception as exc:  # the simulator is work in progress: report it
-        sec.skip("1000 s closed-loop run", f"simulate failed: {exc!r}", f"< {TARGET_RUN_S:g} s")
+        traceback.print_exc()
+        sec.crash("1000 s closed-loop run", exc, f"< {TARGET_RUN_S:g} s")
     # the same run on the 6-DOF plant (paper's autopilot assumptions)
     if hasattr(sim, "Plant"):
         try:
@@ -98,8 +100,8 @@ def run(design: Any, quick: bool = False) -> Section:
                     f"time (median of {len(walls6)}); e_ss_inf {r6.metrics['e_ss_inf']:.3f} m",
                     fmt_s(w6), f"< {TARGET_RUN_S:g} s", verdict(w6 < TARGET_RUN_S))
         except Exception as exc:
-            sec.skip("1000 s 6-DOF closed-loop run", f"simulate failed: {exc!r}",
-                     f"< {TARGET_RUN_S:g} s")
+            traceback.print_exc()
+            sec.crash("1000 s 6-DOF closed-loop run", exc, f"< {TARGET_RUN_S:g} s")
     # Monte Carlo
     runs = MC_RUNS_QUICK if quick else MC_RUNS
     mc: dict[str, Any] = {}
@@ -112,8 +114,8 @@ def run(design: Any, quick: bool = False) -> Section:
                                 options=opts, design=design, workers=w, progress=False)
             wall = time.perf_counter() - t0
         except Exception as exc:
-            sec.skip(f"Monte Carlo, {w} process(es)", f"monte_carlo failed: {exc!r}",
-                     f"100 runs < {TARGET_MC_S:g} s")
+            traceback.print_exc()
+            sec.crash(f"Monte Carlo, {w} process(es)", exc, f"100 runs < {TARGET_MC_S:g} s")
             continue
         per100 = wall * MC_RUNS / runs
         conv = r.to_json().get("converged_fraction")

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +22,7 @@ import pytest
 from scipy.linalg import expm
 from test_codegen import INPUT_BITS, TOL_FLOAT, Builds, _cast
 
+from bottomfollow.designer.cli import main
 from bottomfollow.designer.config import Sensor, default_config
 from bottomfollow.designer.controller.params import controller_params
 from bottomfollow.designer.controller.reference import ReferenceController
@@ -212,24 +211,24 @@ def test_hostile_inputs_finite_and_saturated(real: str, designs: dict[str, Desig
     ("depth_rate_hz = -1", "sensor.depth_rate_hz"), ("ahrs = 3", "sensor.ahrs"),
     ("processing_delay_s = 30.0", "sensor.processing_delay_s"),
 ])
-def test_bad_sensor_config_is_exit_2(line: str, field: str, tmp_path: Path) -> None:
+def test_bad_sensor_config_is_exit_2(line: str, field: str, tmp_path: Path,
+                                     capsys: pytest.CaptureFixture[str]) -> None:
     cfg = tmp_path / "bad.toml"
     cfg.write_text(f"[sensor]\n{line}\n")
     for cmd in (["design", str(cfg), "--out", str(tmp_path / "o")],
                 ["simulate", str(cfg), "--seabed", "sinusoid", "--t-final", "5"]):
-        out = subprocess.run([sys.executable, "-m", "bottomfollow", *cmd],
-                             capture_output=True, text=True, timeout=300)
-        assert out.returncode == 2, (cmd, out.stdout, out.stderr)
-        assert field in out.stderr and "Traceback" not in out.stderr
-        assert len(out.stderr.strip().splitlines()) == 1
+        code = main(cmd)
+        out = capsys.readouterr()
+        assert code == 2, (cmd, out.out, out.err)
+        assert field in out.err and "Traceback" not in out.err
+        assert len(out.err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
 
 
-def test_unknown_sensor_option_is_exit_2() -> None:
-    out = subprocess.run([sys.executable, "-m", "bottomfollow", "simulate", "--seabed",
-                          "sinusoid", "--sensor", "sonar9000"], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 2 and "--sensor" in out.stderr and "imagenex852" in out.stderr
+def test_unknown_sensor_option_is_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["simulate", "--seabed", "sinusoid", "--sensor", "sonar9000"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--sensor" in err and "imagenex852" in err
 
 
 def _speed_run(speed: bool, t_final: float = 700.0) -> tuple[ReferenceController, float]:
@@ -340,13 +339,14 @@ def test_echo_loop_with_the_tracker_is_stable() -> None:
     ("harmonic_damping = -1", "range_observer.harmonic_damping"),
     ("process_gain = 0.0", "range_observer.process_gain"),
 ])
-def test_bad_range_observer_config_is_exit_2(line: str, field: str, tmp_path: Path) -> None:
+def test_bad_range_observer_config_is_exit_2(line: str, field: str, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
     cfg = tmp_path / "bad.toml"
     cfg.write_text(f"[range_observer]\n{line}\n")
-    out = subprocess.run([sys.executable, "-m", "bottomfollow", "design", str(cfg), "--out",
-                          str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
-    assert out.returncode == 2 and field in out.stderr and "Traceback" not in out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1
+    code = main(["design", str(cfg), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and field in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ import pytest
 import tifffile
 from conftest import HAVE_CC
 
+from bottomfollow.designer import tune as tune_mod
 from bottomfollow.designer.cli import main
 from bottomfollow.designer.cli.output import MANIFEST
 from bottomfollow.designer.config import ConfigError, load_config, shipped_examples
@@ -156,7 +156,8 @@ def test_deterministic(tuned: Path, survey: Path, tmp_path: Path) -> None:
 
 
 def test_rerun_into_own_folder_and_refusal(tuned: Path, survey: Path, tmp_path: Path,
-                                           capsys: pytest.CaptureFixture[str]) -> None:
+                                           capsys: pytest.CaptureFixture[str],
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
     own = tmp_path / "own"
     assert _run(str(survey), "--out", str(own), *FAST) == 0
     assert _run(str(survey), "--out", str(own), *FAST, "--seed", "3") == 0  # its own folder
@@ -165,9 +166,12 @@ def test_rerun_into_own_folder_and_refusal(tuned: Path, survey: Path, tmp_path: 
     user = tmp_path / "mine"
     user.mkdir()
     (user / "notes.txt").write_text("mine\n")
-    t0 = time.perf_counter()
+
+    def no_work(*_args: Any, **_kw: Any) -> None:
+        raise AssertionError("tune() ran: the folder must be refused before any work")
+
+    monkeypatch.setattr(tune_mod, "tune", no_work)
     err = _one_line_exit2(capsys, str(survey), "--out", str(user), *FAST)
-    assert time.perf_counter() - t0 < 10.0  # refused before any work
     assert "mine" in err
     assert sorted(p.name for p in user.iterdir()) == ["notes.txt"]
     assert (user / "notes.txt").read_text() == "mine\n"
@@ -276,9 +280,8 @@ def test_dask_equals_local(tuned: Path, survey: Path, tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_portsmouth_bag(tmp_path: Path) -> None:
-    t0 = time.perf_counter()
+    # its wall time (target < 300 s) is measured by `python -m benchmarks.tune_timing`
     assert _run(str(RAW / "sh2007.bag"), "--out", str(tmp_path / "T")) == 0
-    assert time.perf_counter() - t0 < 300.0
     j = json.loads((tmp_path / "T" / "tune.json").read_text())
     assert len(j["held_out"]["runs"]["regulator"]) == 10
     cfg = load_config(tmp_path / "T" / "config.toml")

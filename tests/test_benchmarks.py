@@ -1,0 +1,91 @@
+"""``python -m benchmarks``: a benchmark that crashes fails ``--strict`` (and so CI).
+
+The runner's parts are replaced by stubs that give one figure each (or raise),
+so that these tests take no time: what is checked is the runner's verdict.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import benchmarks.__main__ as runner
+from benchmarks.common import CRASH, PASS, Section
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _ok(name: str) -> Section:
+    sec = Section(name)
+    sec.add(f"{name} figure", "1.0 s", "< 2 s", PASS)
+    return sec
+
+
+@pytest.fixture
+def stub_benchmarks(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
+    """Every part of the quick run replaced by a passing stub; returns the stubs' table."""
+    parts: dict[str, Any] = {
+        "design": lambda Ns, designs: (designs.update({1: object()}), _ok("design"))[1],
+        "grid": lambda out, quick: _ok("grid"),
+        "c": lambda designs, quick, work: [_ok("C step N=1")],
+        "simulation": lambda design, quick: _ok("simulation"),
+        "cli": lambda quick: _ok("cli"),
+    }
+    monkeypatch.setattr(runner, "design_section", lambda Ns, d: parts["design"](Ns, d))
+    monkeypatch.setattr(runner.design_grid, "run", lambda out, quick: parts["grid"](out, quick))
+    monkeypatch.setattr(runner, "c_sections", lambda d, q, w: parts["c"](d, q, w))
+    monkeypatch.setattr(runner.simulation, "run", lambda d, quick: parts["simulation"](d, quick))
+    monkeypatch.setattr(runner.cli_timing, "run_section", lambda quick: parts["cli"](quick))
+    monkeypatch.setattr(runner, "machine_info", lambda: {
+        "platform": "test", "cpu_model": "test", "cores": 2, "load_average_at_start": [0.0],
+        "python": "3", "numpy": "2", "casadi": "3", "gcc": None, "clang": None,
+        "valgrind": None})
+    return parts
+
+
+def _raise(*_args: Any, **_kw: Any) -> Section:
+    raise ValueError("broken benchmark")
+
+
+def test_all_pass_exit_0(stub_benchmarks: dict[str, Any], tmp_path: Path) -> None:
+    assert runner.main(["--quick", "--strict", "--out", str(tmp_path)]) == 0
+
+
+@pytest.mark.parametrize("part", ["design", "grid", "simulation", "cli"])
+def test_crash_fails_strict(part: str, stub_benchmarks: dict[str, Any], tmp_path: Path,
+                            capsys: pytest.CaptureFixture[str]) -> None:
+    """A benchmark that raises is a CRASHED row: exit 1 under --strict, 0 without (reported)."""
+    stub_benchmarks[part] = _raise
+    assert runner.main(["--quick", "--strict", "--out", str(tmp_path)]) == 1
+    out = capsys.readouterr()
+    assert "broken benchmark" in out.out and CRASH in out.out
+    assert "ValueError" in out.err  # the traceback
+    j = json.loads((tmp_path / "results.json").read_text())
+    assert any("broken benchmark" in r["value"] and r["status"] == CRASH
+               for s in j["sections"].values() for r in s["rows"])
+    assert runner.main(["--quick", "--out", str(tmp_path)]) == 0
+
+
+def test_crash_inside_a_part_fails_strict(stub_benchmarks: dict[str, Any],
+                                          tmp_path: Path) -> None:
+    """A part that catches its own failure (a run of the simulation benchmark) still fails."""
+    def sim_with_a_crashed_run(design: Any, quick: bool) -> Section:
+        sec = _ok("simulation")
+        sec.crash("Monte Carlo, 2 process(es)", RuntimeError("worker died"))
+        return sec
+
+    stub_benchmarks["simulation"] = sim_with_a_crashed_run
+    assert runner.main(["--quick", "--strict", "--out", str(tmp_path)]) == 1
+
+
+def test_ci_runs_the_quick_benchmarks_strict() -> None:
+    """``.ci/run`` runs the quick benchmarks with ``--strict`` (under ``set -e``)."""
+    text = (ROOT / ".ci" / "run").read_text()
+    assert "set -euo pipefail" in text
+    cmds = [shlex.split(ln) for ln in text.splitlines()
+            if ln.strip().startswith("python3 -m benchmarks")]
+    assert cmds and all({"--quick", "--strict"} <= set(c) for c in cmds), cmds
