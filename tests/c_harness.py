@@ -25,6 +25,12 @@ STRICT_FLAGS = [
     "-Wdouble-promotion", "-Werror",
 ]
 
+#: Added to every build whose results are compared with the Python reference bit for
+#: bit (:func:`build_shared`): no fused multiply-adds, whatever the compiler's default
+#: (clang contracts ``a * b + c`` by default on targets with FMA; the Python reference
+#: rounds the product first).
+BITWISE_FLAGS = ["-ffp-contract=off"]
+
 #: libm functions the controller may call (both precisions; sincos is what
 #: gcc fuses sin+cos into).
 LIBM = {
@@ -75,13 +81,15 @@ def compile_object(src: Path, cc: str, out: Path, real: str = "double",
 
 def build_shared(src: Path, cc: str, out_dir: Path, real: str = "double",
                  opt: str = "-O2") -> Path:
-    """Build ``libbf_<cc>_<real>.so`` from the sources in ``src`` (with the shim)."""
+    """Build ``libbf_<cc>_<real>.so`` from the sources in ``src`` (with the shim), with
+    :data:`STRICT_FLAGS` and :data:`BITWISE_FLAGS` (the C-vs-Python tests compare it bit
+    for bit in double)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     shim = out_dir / "bf_test_shim.c"
     shim.write_text(_SHIM, encoding="utf-8")
     lib = out_dir / f"libbf_{Path(cc).name}_{real}{opt}.so"
     defs = ["-DBF_REAL_FLOAT"] if real == "float" else []
-    _run([cc, *STRICT_FLAGS, opt, *defs, "-fPIC", "-shared", "-I", str(src),
+    _run([cc, *STRICT_FLAGS, *BITWISE_FLAGS, opt, *defs, "-fPIC", "-shared", "-I", str(src),
           str(src / "bf_controller.c"), str(shim), "-o", str(lib), "-lm"])
     return lib
 

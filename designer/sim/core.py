@@ -28,8 +28,11 @@ from .scenario import SimulationError
 CORE_SOURCES = ("sim_core.c", "plants.c", "baselines.c", "sensors.c")
 CORE_HEADERS = ("sim_common.h", "plants.h", "baselines.h", "sensors.h")
 
-#: Flags of every core build: strict warnings, as errors.
-CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC")
+#: Flags of every core build: strict warnings, as errors; no fused multiply-adds
+#: (``-ffp-contract=off``), so that the C back end rounds as the Python one does on any
+#: compiler and target (tests compare the two bit for bit).
+CFLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror", "-shared",
+          "-fPIC")
 
 
 def core_files() -> dict[str, str]:
