@@ -140,6 +140,35 @@ def test_console_script_help_and_progress(tmp_path: Path) -> None:
         assert stage in r.stderr
 
 
+#: Modules that take seconds to import and that ``--version`` and ``design`` do not use
+#: (issue 22: their start-up times are measured by ``python -m benchmarks.cli_timing``).
+HEAVY = ("control", "matplotlib", "scipy.signal", "scipy.stats", "h5py", "tifffile", "tqdm",
+         "distributed")
+
+
+@pytest.mark.parametrize(("argv", "allowed"), [
+    (["--version"], ()),
+    (["design", "--out", "{tmp}/d"], ("numpy", "casadi", "scipy.linalg", "jinja2")),
+])
+def test_cli_imports_only_what_it_uses(argv: list[str], allowed: tuple[str, ...],
+                                       tmp_path: Path) -> None:
+    """A fresh interpreter: ``--version`` imports no numerics at all, ``design`` none of
+    :data:`HEAVY` (they are imported where they are used)."""
+    args = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    probe = ("import json, sys\nfrom bottomfollow.designer.cli import main\n"
+             f"code = main({args!r})\n"
+             "print(json.dumps([code, sorted(sys.modules)]))")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                       check=False, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    code, mods = json.loads(r.stdout.splitlines()[-1])
+    assert code == 0
+    loaded = set(mods)
+    assert not [m for m in HEAVY if m in loaded], sorted(m for m in HEAVY if m in loaded)
+    numerics = {"numpy", "casadi", "scipy.linalg", "jinja2"}
+    assert numerics & loaded == set(allowed), numerics & loaded
+
+
 @pytest.mark.parametrize(("label", "csv", "words"), [
     ("missing column", "x_m,depth\n0,10\n1,10\n", "depth_m"),
     ("NaN row", "x_m,depth_m\n0,10\n1,nan\n2,10\n", "non-finite"),

@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import platformdirs
 
 from ...codegen.render import render_observer_header
 from ..controller.observer import fp_jac_source
@@ -57,6 +56,8 @@ def cache_dir() -> Path:
     env = os.environ.get("BOTTOMFOLLOW_CACHE")
     if env:
         return Path(env)
+    import platformdirs  # only when the cache is looked for (not at import)
+
     p = Path(platformdirs.user_cache_dir("bottomfollow")) / "sim"
     try:
         p.mkdir(parents=True, exist_ok=True)
