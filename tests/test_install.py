@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from bottomfollow import __version__
-from bottomfollow.designer.cli import main
+from bottomfollow.designer.cli import build_parser, main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -80,10 +80,15 @@ def test_commands_from_an_empty_folder(installed: Path, tmp_path: Path) -> None:
     assert json.loads(r.stdout)["seabed"] == "portsmouth"
 
 
-def test_version() -> None:
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--version`` alone is answered before the subcommands are imported; the parser's
+    own ``--version`` (after other options) prints the same line."""
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"bottomfollow {__version__}\n"
     with pytest.raises(SystemExit) as exc:
-        main(["--version"])
+        build_parser().parse_args(["--version", "design"])
     assert exc.value.code == 0
+    assert capsys.readouterr().out == f"bottomfollow {__version__}\n"
 
 
 def test_config_by_name_and_unknown_name(capsys: pytest.CaptureFixture[str],
