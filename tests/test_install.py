@@ -37,6 +37,7 @@ def _run(site: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
                           capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow  # pip builds the wheel (a minute on 2 cores)
 def test_one_import_package(installed: Path) -> None:
     top = sorted(p.name for p in installed.iterdir() if not p.name.endswith(".dist-info"))
     assert [n for n in top if n not in ("bin", "__pycache__")] == ["bottomfollow"], top

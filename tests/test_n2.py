@@ -88,6 +88,7 @@ def test_tensor_table_satisfies_10a_everywhere_and_is_odd(small_n2: Design) -> N
     assert d.residuals["collocation"] <= 1e-10
 
 
+@pytest.mark.slow  # 20,000 Python reference steps per precision
 def test_c_tensor_table_equals_reference_bitwise(small_n2: Design, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """The generated bf_step (strict flags) equals the Python reference bitwise in
     double and to 1e-4 in float, over a run that moves the exo-state through the table."""

@@ -124,7 +124,10 @@ def _sequence(n: int, seed: int) -> list[tuple[float, float, int, float]]:
     return out
 
 
-@pytest.mark.parametrize("which", ["imagenex852", "ping2", "psa916_noahrs"])
+# the default sensor in the quick tier; the other two (6000 Python reference steps and
+# the float one-step check each) in the slow one
+@pytest.mark.parametrize("which", ["imagenex852", pytest.param("ping2", marks=pytest.mark.slow),
+                                   pytest.param("psa916_noahrs", marks=pytest.mark.slow)])
 def test_c_equals_python_bitwise(which: str, designs: dict[str, Design], builds: Builds
                                  ) -> None:
     design = designs[which]
@@ -173,7 +176,8 @@ def test_c_equals_python_bitwise(which: str, designs: dict[str, Design], builds:
                 assert worst <= TOL_FLOAT, (which, cc, worst)
 
 
-@pytest.mark.parametrize("real", ["double", "float"])
+# double (bitwise and finite) in the quick tier, float (finite) in the slow one
+@pytest.mark.parametrize("real", ["double", pytest.param("float", marks=pytest.mark.slow)])
 def test_hostile_inputs_finite_and_saturated(real: str, designs: dict[str, Design],
                                              builds: Builds) -> None:
     design = designs["ping2"]
@@ -259,6 +263,7 @@ def _speed_run(speed: bool, t_final: float = 700.0) -> tuple[ReferenceController
     return ref, worst
 
 
+@pytest.mark.slow  # two 700 s closed loops of the Python reference
 def test_speed_scale_state_finds_the_ground_speed() -> None:
     """The extended Kalman filter's speed scale converges to the true 3 % and removes the
     lag of the seabed estimate; without it the same filter lags (design notes, item 15)."""
@@ -301,6 +306,7 @@ def _break_run(tracker: bool) -> dict[str, float]:
     return t90
 
 
+@pytest.mark.slow  # two closed loops of the Python reference over a slope break
 def test_slope_tracker_follows_a_break() -> None:
     """The slope tracker takes a break of the seabed's slope within seconds; the
     exo-state, whose slope must stay slow, takes half a minute (measured: 6.2 s and

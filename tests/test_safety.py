@@ -67,6 +67,7 @@ def test_capture_python_reference(paper, altitude: float) -> None:  # type: igno
     assert m["e_ss_inf"] <= 1.0, m
 
 
+@pytest.mark.slow  # 60,000 steps of the Python reference (600 s of a wrong seabed)
 def test_capture_from_a_bad_observer_state(paper) -> None:  # type: ignore[no-untyped-def]
     """Any initial observer state the API allows: bf_init from a wrong altitude
     (seabed 40 m off) still captures without breaking the envelope."""
@@ -165,6 +166,7 @@ def _cc() -> str | None:
     return shutil.which("clang") or shutil.which("gcc")
 
 
+@pytest.mark.slow  # 10^6 steps per precision under ASan + UBSan
 @pytest.mark.skipif(_cc() is None, reason="no C compiler")
 def test_fuzz_generated_under_sanitizers() -> None:
     """10^6 seeded hostile steps per precision under ASan + UBSan (CI mode;

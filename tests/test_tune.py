@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -148,6 +149,7 @@ def test_design_of_the_tuned_config(tuned: Path, tmp_path: Path) -> None:
     assert d["config"]["exo"]["N"] == cfg.exo.N and d["config"]["exo"]["T_x"] == cfg.exo.T_x
 
 
+@pytest.mark.slow  # a second tune, compared byte for byte with the first
 def test_deterministic(tuned: Path, survey: Path, tmp_path: Path) -> None:
     out = tmp_path / "again"
     assert _run(str(survey), "--out", str(out), *FAST, "--workers", "1") == 0
@@ -155,14 +157,18 @@ def test_deterministic(tuned: Path, survey: Path, tmp_path: Path) -> None:
         assert (out / name).read_bytes() == (tuned / name).read_bytes(), name
 
 
-def test_rerun_into_own_folder_and_refusal(tuned: Path, survey: Path, tmp_path: Path,
-                                           capsys: pytest.CaptureFixture[str],
-                                           monkeypatch: pytest.MonkeyPatch) -> None:
+def test_rerun_into_own_folder(tuned: Path, survey: Path, tmp_path: Path) -> None:
+    """A folder ``tune`` wrote (a copy of :func:`tuned`'s, manifest included) is written
+    again in place."""
     own = tmp_path / "own"
-    assert _run(str(survey), "--out", str(own), *FAST) == 0
+    shutil.copytree(tuned, own)
     assert _run(str(survey), "--out", str(own), *FAST, "--seed", "3") == 0  # its own folder
     assert json.loads((own / "tune.json").read_text())["options"]["seed"] == 3
-    capsys.readouterr()
+
+
+def test_refuses_a_user_folder_before_any_work(survey: Path, tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str],
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
     user = tmp_path / "mine"
     user.mkdir()
     (user / "notes.txt").write_text("mine\n")
