@@ -6,17 +6,41 @@ so that these tests take no time: what is checked is the runner's verdict.
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import json
 import shlex
+import sys
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import pytest
 
-import benchmarks.__main__ as runner
-from benchmarks.common import CRASH, PASS, Section
-
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _benchmarks() -> ModuleType:
+    """The checkout's ``benchmarks`` package: importable when the tests run from the root
+    folder (``python3 -m pytest``, as ``python -m benchmarks`` runs), else loaded from its
+    folder (a bare ``pytest``), so that collecting this module never fails."""
+    try:
+        return importlib.import_module("benchmarks")
+    except ImportError:
+        spec = importlib.util.spec_from_file_location(
+            "benchmarks", ROOT / "benchmarks" / "__init__.py",
+            submodule_search_locations=[str(ROOT / "benchmarks")])
+        assert spec is not None and spec.loader is not None
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules["benchmarks"] = mod
+        spec.loader.exec_module(mod)
+        return mod
+
+
+_benchmarks()
+runner = importlib.import_module("benchmarks.__main__")
+common = importlib.import_module("benchmarks.common")
+CRASH, PASS, Section = common.CRASH, common.PASS, common.Section
 
 
 def _ok(name: str) -> Section:
