@@ -14,6 +14,8 @@ commands that use them.
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import sys
 import tempfile
@@ -34,16 +36,30 @@ def command() -> list[str]:
     return [str(script)] if script.is_file() else [sys.executable, "-m", "bottomfollow"]
 
 
-def wall_times(args: list[str], repeats: int, cwd: Path) -> list[float]:
-    """Wall time (s) of ``repeats`` runs of the CLI with ``args``, after one warm-up run."""
+def _children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def wall_times(args: list[str], repeats: int, cwd: Path) -> tuple[list[float], list[float]]:
+    """Wall and CPU (user + system) times (s) of ``repeats`` runs of the CLI with ``args``,
+    after one warm-up run. On a loaded machine the CPU time is the steadier figure."""
     cmd = [*command(), *args]
     run(cmd, cwd=cwd, timeout=120.0)
-    out = []
+    walls, cpus = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = _children_cpu_s(), time.perf_counter()
         run(cmd, cwd=cwd, timeout=120.0)
-        out.append(time.perf_counter() - t0)
-    return out
+        walls.append(time.perf_counter() - t0)
+        cpus.append(_children_cpu_s() - c0)
+    return walls, cpus
+
+
+def _load() -> float:
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return float("nan")
 
 
 def run_section(quick: bool = False) -> Section:
@@ -56,12 +72,14 @@ def run_section(quick: bool = False) -> Section:
                  ("bottomfollow design (default configuration)",
                   ["design", "--out", str(work / "design")], TARGET_DESIGN_S)]
         for label, args, target in cases:
-            walls = wall_times(args, reps, work)
+            walls, cpus = wall_times(args, reps, work)
             med = statistics.median(walls)
-            sec.data[label] = {"walls_s": walls, "median_s": med, "command": command() + args}
+            sec.data[label] = {"walls_s": walls, "cpu_s": cpus, "median_s": med,
+                               "command": command() + args}
             sec.add(f"{label}: wall time, fresh process (median of {reps}; min "
-                    f"{min(walls):.2f} s, max {max(walls):.2f} s)", fmt_s(med),
-                    f"< {target:g} s", verdict(med < target))
+                    f"{min(walls):.2f} s, max {max(walls):.2f} s; CPU time median "
+                    f"{statistics.median(cpus):.2f} s; load average before {_load():.1f})",
+                    fmt_s(med), f"< {target:g} s", verdict(med < target))
     return sec
 
 
