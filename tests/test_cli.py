@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -127,17 +126,10 @@ def test_design_writes_outputs(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["d"]
 
 
-def test_console_script_help_and_progress(tmp_path: Path) -> None:
-    """The installed console script: --help exits 0; -v shows progress per stage."""
-    exe = [sys.executable, "-m", "bottomfollow"]
-    r = subprocess.run([*exe, "design", "--help"], capture_output=True, text=True, check=False)
-    assert r.returncode == 0 and "--out" in r.stdout
-    r = subprocess.run([*exe, "design", str(ROOT / "examples" / "paper_sinusoid.toml"),
-                        "--out", str(tmp_path / "s"), "-v"], capture_output=True, text=True,
-                       check=False, env={**os.environ})
-    assert r.returncode == 0, r.stderr
-    for stage in ("[model]", "[gains]", "[collocation]", "[residuals]", "[stability]"):
-        assert stage in r.stderr
+def _imported(importtime_stderr: str) -> set[str]:
+    """Module names from ``python -X importtime`` output."""
+    return {ln.rsplit("|", 1)[1].strip() for ln in importtime_stderr.splitlines()
+            if ln.startswith("import time:") and "|" in ln}
 
 
 #: Modules that take seconds to import and that ``--version`` and ``design`` do not use
@@ -146,27 +138,31 @@ HEAVY = ("control", "matplotlib", "scipy.signal", "scipy.stats", "h5py", "tifffi
          "distributed")
 
 
-@pytest.mark.parametrize(("argv", "allowed"), [
-    (["--version"], ()),
-    (["design", "--out", "{tmp}/d"], ("numpy", "casadi", "scipy.linalg", "jinja2")),
-])
-def test_cli_imports_only_what_it_uses(argv: list[str], allowed: tuple[str, ...],
-                                       tmp_path: Path) -> None:
-    """A fresh interpreter: ``--version`` imports no numerics at all, ``design`` none of
-    :data:`HEAVY` (they are imported where they are used)."""
-    args = [a.replace("{tmp}", str(tmp_path)) for a in argv]
-    probe = ("import json, sys\nfrom bottomfollow.designer.cli import main\n"
-             f"code = main({args!r})\n"
-             "print(json.dumps([code, sorted(sys.modules)]))")
-    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+def test_console_script_help_progress_and_imports(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """The console script (``python -m bottomfollow``, a fresh interpreter, from an empty
+    folder): ``--version`` imports no numerics at all; ``design -v`` shows progress per
+    stage and imports none of :data:`HEAVY` (they are imported where they are used).
+    ``--help`` exits 0."""
+    exe = [sys.executable, "-X", "importtime", "-m", "bottomfollow"]
+    r = subprocess.run([*exe, "--version"], capture_output=True, text=True, check=False,
+                       cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout.startswith("bottomfollow "), r.stderr
+    loaded = _imported(r.stderr)
+    assert "bottomfollow" in loaded
+    assert not {"numpy", "casadi", "scipy", "jinja2", *HEAVY} & loaded
+    r = subprocess.run([*exe, "design", str(ROOT / "examples" / "paper_sinusoid.toml"),
+                        "--out", str(tmp_path / "s"), "-v"], capture_output=True, text=True,
                        check=False, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    code, mods = json.loads(r.stdout.splitlines()[-1])
-    assert code == 0
-    loaded = set(mods)
-    assert not [m for m in HEAVY if m in loaded], sorted(m for m in HEAVY if m in loaded)
-    numerics = {"numpy", "casadi", "scipy.linalg", "jinja2"}
-    assert numerics & loaded == set(allowed), numerics & loaded
+    for stage in ("[model]", "[gains]", "[collocation]", "[residuals]", "[stability]"):
+        assert stage in r.stderr
+    loaded = _imported(r.stderr)
+    assert {"numpy", "casadi", "jinja2"} <= loaded
+    assert not set(HEAVY) & loaded, sorted(set(HEAVY) & loaded)
+    with pytest.raises(SystemExit) as exc:
+        main(["design", "--help"])
+    assert exc.value.code == 0 and "--out" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(("label", "csv", "words"), [
