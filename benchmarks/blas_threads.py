@@ -27,7 +27,7 @@ from contextlib import contextmanager
 
 from threadpoolctl import threadpool_limits
 
-from benchmarks.common import Section, fmt_s
+from benchmarks.common import Section, fmt_s, load_average
 from bottomfollow.designer.config import default_config
 from bottomfollow.designer.design import run_design
 from bottomfollow.designer.design.pipeline import regulator_hessian_q
@@ -52,13 +52,6 @@ def busy_cores(n: int) -> Iterator[None]:
             p.wait()
 
 
-def _load() -> float:
-    try:
-        return os.getloadavg()[0]
-    except OSError:
-        return float("nan")
-
-
 def run_section(quick: bool = False) -> Section:
     """The four cases for both stages as one section (``BLAS threads``)."""
     sec = Section("BLAS threads")
@@ -71,7 +64,7 @@ def run_section(quick: bool = False) -> Section:
     for busy in (0, cores - 1):
         for threads in (1, cores):
             with busy_cores(busy):
-                load = _load()
+                load = load_average()
                 with threadpool_limits(limits=threads, user_api="blas"):
                     for name, fn in stages.items():
                         walls = []

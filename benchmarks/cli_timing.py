@@ -14,7 +14,6 @@ commands that use them.
 from __future__ import annotations
 
 import argparse
-import os
 import resource
 import statistics
 import sys
@@ -22,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import Section, fmt_s, run, verdict
+from benchmarks.common import Section, fmt_s, load_average, run, verdict
 
 TARGET_VERSION_S = 0.5
 TARGET_DESIGN_S = 1.5
@@ -55,13 +54,6 @@ def wall_times(args: list[str], repeats: int, cwd: Path) -> tuple[list[float], l
     return walls, cpus
 
 
-def _load() -> float:
-    try:
-        return os.getloadavg()[0]
-    except OSError:
-        return float("nan")
-
-
 def run_section(quick: bool = False) -> Section:
     """Both start-up figures as one section (``cli``)."""
     sec = Section("cli")
@@ -78,7 +70,7 @@ def run_section(quick: bool = False) -> Section:
                                "command": command() + args}
             sec.add(f"{label}: wall time, fresh process (median of {reps}; min "
                     f"{min(walls):.2f} s, max {max(walls):.2f} s; CPU time median "
-                    f"{statistics.median(cpus):.2f} s; load average before {_load():.1f})",
+                    f"{statistics.median(cpus):.2f} s; load average before {load_average():.1f})",
                     fmt_s(med), f"< {target:g} s", verdict(med < target))
     return sec
 

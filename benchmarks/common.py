@@ -104,6 +104,14 @@ def tool_version(cmd: Sequence[str]) -> str | None:
     return text.splitlines()[0] if text else None
 
 
+def load_average() -> float:
+    """1-minute load average (other work on the machine), NaN if unknown."""
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return float("nan")
+
+
 def machine_info() -> dict[str, Any]:
     """Where the benchmarks ran: platform, CPU model, cores, tool versions."""
     import casadi

@@ -23,7 +23,7 @@ import time
 import traceback
 from typing import Any
 
-from benchmarks.common import Section, fmt_s, verdict
+from benchmarks.common import Section, fmt_s, load_average, verdict
 from bottomfollow.designer import sim
 from bottomfollow.designer.sim.sixdof import SixDofParams
 
@@ -34,14 +34,6 @@ TARGET_MC_S = 50.0
 MC_RUNS = 100
 MC_RUNS_QUICK = 4
 WORKERS = (1, 2)
-
-
-def _load() -> float:
-    """1-minute load average (other work on the machine), NaN if unknown."""
-    try:
-        return os.getloadavg()[0]
-    except OSError:
-        return float("nan")
 
 
 def _timed_runs(sim: Any, design: Any, opts: Any, setup: Any, reps: int
@@ -107,7 +99,7 @@ def run(design: Any, quick: bool = False) -> Section:
     mc: dict[str, Any] = {}
     sec.data["monte_carlo"] = mc
     for w in WORKERS:
-        load = _load()
+        load = load_average()
         try:
             t0 = time.perf_counter()
             r = sim.monte_carlo(cfg, SEABED, runs=runs, seed=3, controller="regulator",

@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import Section, fmt_s, verdict
+from benchmarks.common import Section, fmt_s, load_average, verdict
 from bottomfollow.designer.cli import main as cli_main
 
 SURVEY = Path(__file__).resolve().parents[1] / "tests" / "data" / "bathymetry_raw" / "sh2007.bag"
@@ -29,7 +29,7 @@ def run_section() -> Section:
         sec.skip("tune on sh2007.bag", f"{SURVEY} not found (a checkout without tests/)",
                  f"< {TARGET_S:g} s")
         return sec
-    load = os.getloadavg()[0]
+    load = load_average()
     with tempfile.TemporaryDirectory(prefix="bf_tune_") as tmp:
         t0 = time.perf_counter()
         code = cli_main(["tune", str(SURVEY), "--out", str(Path(tmp) / "T")])
