@@ -103,6 +103,32 @@ def fp_expression(x: ca.SX, q: ca.SX, p: ca.SX | ca.DM) -> ca.SX:
     return full_expression(x, surge_reference(x, p[0]), q, p)
 
 
+def held_speed_plant(s: ca.SX, q_ref: ca.SX, p: ca.SX | ca.DM, lambda_u: float,
+                     lambda_q: float) -> tuple[ca.SX, ca.SX]:
+    """The simulator's plant (eqs. 1, 2b, 18) with the survey speed held exactly.
+
+    The state is ``s = [z, w, theta, q]`` (m, m/s, rad, rad/s) and the input the
+    pitch-rate reference ``q_ref`` of the first-order pitch autopilot (18b),
+    ``q' = lambda_q (q_ref - q)``. The surge speed is ``u = u_r`` of eq. (4) at all
+    times, so the horizontal speed ``u cos theta + w sin theta`` (1a) is ``V_d``
+    exactly and ``x = x_0 + V_d t``; :func:`fp_expression` gives ``[z', w', theta']``.
+    The surge autopilot (18a) ``u' = lambda_u (u_ref - u)`` then needs the reference
+    ``u_ref = u_r + u_r' / lambda_u``, returned for its limit ``|u_ref| <= u_max``.
+    Used by the trajectory optimisation of :mod:`bottomfollow.designer.bound`.
+
+    Returns
+    -------
+    s_dot : casadi.SX
+        ``[z', w', theta', q']``.
+    u_ref : casadi.SX
+        The surge-speed reference that holds ``u = u_r`` (m/s).
+    """
+    xp, q = s[:3], s[3]
+    s_dot = ca.vertcat(fp_expression(xp, q, p), lambda_q * (q_ref - q))
+    u_r = surge_reference(xp, p[0])
+    return s_dot, u_r + ca.jtimes(u_r, s, s_dot) / lambda_u
+
+
 def fp_function() -> ca.Function:
     """``(x_p, q, p) -> (f_p, d f_p / d x_p)``, symbolic in the parameters ``p``.
 
