@@ -27,6 +27,7 @@ LAYERS = [
     ["bottomfollow.designer.design", "bottomfollow.designer.seabed"],
     ["bottomfollow.designer.controller"],
     ["bottomfollow.designer.sim"],
+    ["bottomfollow.designer.bound"],
     ["bottomfollow.designer.tune"],
     ["bottomfollow.designer.report"],
     ["bottomfollow.designer.cli", "bottomfollow.__main__"],

@@ -90,6 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     # the subcommands' modules import numpy, CasADi and the simulator: only here, so
     # that ``bottomfollow --version`` (answered by :func:`main` before) stays quick
+    from . import bound as bound_cmd
     from . import paper as paper_cmd
     from . import sim as sim_cmd
     from . import tune as tune_cmd
@@ -108,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("-v", "--verbose", action="store_true", help="every progress message on "
                    "stderr (default: on a terminal; otherwise one line per stage)")
     d.set_defaults(func=cmd_design)
-    for mod in (sim_cmd, paper_cmd, tune_cmd):
+    for mod in (sim_cmd, paper_cmd, tune_cmd, bound_cmd):
         mod.register(sub)
     return p
 
