@@ -16,9 +16,9 @@ beyond that the seabed extrapolated at its last slope. It re-plans every ping ov
 horizon of ``horizon_s`` with q_ref held over each ping period (at most
 :data:`MAX_INTERVAL_S`), flies the plan's first ping period on the plant (RK4 at
 :data:`DENSE_DT_S`), and starts ``warmup_s`` before ``t_ss`` level at ``h_d`` above
-the seabed. "Flying the mean" is the same receding horizon aiming at the straight
-line fitted (least squares) to the last ``mean_length_m`` of the seabed it has seen,
-re-planned every ``mean_replan_s``. The sensor-preview reference is the better of the
+the seabed. "Flying the mean" is the same receding horizon aiming at the mean depth of
+the last ``mean_length_m`` of the seabed it has seen, re-planned every
+``mean_replan_s``. The sensor-preview reference is the better of the
 two (lower ``e_ss_rms``). It is a reference, not a bound: a controller with a model of
 the seabed beyond the beam (the regulator's exo-system) may beat it.
 
@@ -42,7 +42,7 @@ import numpy as np
 from ..config import Config, ConfigError
 from ..instruments import from_config as sensors_from_config
 from ..seabed import Seabed
-from .ocp import BoundError, Plan, Vehicle, plan_solver, stepper
+from .ocp import BoundError, Vehicle, plan_solver, stepper
 
 #: Control interval of the full-preview plan (s): q_ref is held this long.
 FULL_INTERVAL_S = 0.1
@@ -75,7 +75,7 @@ class BoundOptions:
     warmup_s : float
         The receding horizon starts this long before ``t_ss`` (s), or at 0.
     mean_length_m : float
-        Seabed behind the known end that "flying the mean" fits its line to (m).
+        Seabed behind the known end that "flying the mean" averages (m).
     mean_replan_s : float
         Re-planning period of "flying the mean" (s).
     workers : int or None
@@ -309,7 +309,8 @@ def _receding_task(cfg: Config, seabed: Seabed, o: BoundOptions, mean: bool, t_b
     n_steps = int(round((t_end - t_start) / h))
     s = np.array([float(seabed.depth_at(v.V_d * t_start)) - v.h_d, 0.0, 0.0, 0.0])
     warm: tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
-    nodes, refs = [s], []
+    nodes: list[np.ndarray] = [s]
+    refs: list[float] = []
     solves = iters = 0
     while len(refs) < n_steps:
         t = t_start + h * len(refs)

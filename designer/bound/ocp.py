@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -34,17 +35,17 @@ from ..model.vertical import fp_parameters, held_speed_plant
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 #: IPOPT's options: quiet, tolerance on the scaled KKT conditions (-), iteration cap.
-IPOPT_OPTIONS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
-                 "ipopt.tol": 1e-8, "ipopt.max_iter": 500}
+IPOPT_OPTIONS: dict[str, Any] = {
+    "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "ipopt.tol": 1e-8,
+    "ipopt.max_iter": 500}
 
 #: The receding horizon's: warm-started from the previous plan and its multipliers (half
 #: the iterations), tolerance 1e-6 (the figures move by about 2e-4 m from 1e-8).
-IPOPT_WARM_OPTIONS = {**IPOPT_OPTIONS, "ipopt.tol": 1e-6, "ipopt.warm_start_init_point": "yes",
-                      "ipopt.mu_init": 1e-6, "ipopt.warm_start_bound_push": 1e-9,
-                      "ipopt.warm_start_mult_bound_push": 1e-9,
-                      "ipopt.warm_start_slack_bound_push": 1e-9,
-                      "ipopt.warm_start_bound_frac": 1e-9,
-                      "ipopt.warm_start_slack_bound_frac": 1e-9}
+IPOPT_WARM_OPTIONS: dict[str, Any] = {
+    **IPOPT_OPTIONS, "ipopt.tol": 1e-6, "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-6, "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.warm_start_slack_bound_push": 1e-9,
+    "ipopt.warm_start_bound_frac": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9}
 
 
 class BoundError(RuntimeError):
