@@ -178,6 +178,21 @@ def _f(v: float | None) -> str:
     return "-" if v is None else f"{v:.3g}"
 
 
+def _short_name(name: str) -> str:
+    """A family member's own keys (``family:NAME:`` and depth, length, spacing dropped)."""
+    if not name.startswith("family:"):
+        return name
+    keys = name.split(":", 2)[2].split(",")
+    return ",".join(k for k in keys if k.split("=")[0] not in ("depth", "length", "spacing"))
+
+
+def _ctrl(rows: list[dict[str, Any]], family: str, ctrl: str, value: float) -> str:
+    """The median, marked when a run of the family did not converge (``simulate``'s flag:
+    contact, divergence, or an error above ``h_d / 2`` at the end)."""
+    bad = sum(not r[f"{ctrl}_converged"] for r in rows if r["family"] == family)
+    return _f(value) + (f" ({bad} not converged)" if bad else "")
+
+
 def markdown(rows: list[dict[str, Any]], summary: dict[str, Any], machine: dict[str, Any],
              command: str, wall_s: float) -> str:
     """The README block: the family table, the shipped transects' bounds, the verdicts."""
@@ -196,15 +211,17 @@ def markdown(rows: list[dict[str, Any]], summary: dict[str, Any], machine: dict[
         acc = "information" if f["verdict"] is None else (
             f"{f['passed']} of {f['n']}: **{f['verdict']}**")
         rule = "" if f["accept"] is None else f" ({f['accept'][0]:g} x + {f['accept'][1]:g})"
-        lines.append(f"| {f['family']} | {len(rs)} | {_f(f['regulator'])} | {_f(f['simple'])} | "
-                     f"{_f(f['pid'])} | {_f(f['full'])} | {_f(f['sensor'])} ({_f(f['chase'])}"
+        c = {k: _ctrl(rows, f["family"], k, f[k]) for k in CONTROLLERS}
+        lines.append(f"| {f['family']} | {len(rs)} | {c['regulator']} | {c['simple']} | "
+                     f"{c['pid']} | {_f(f['full'])} | {_f(f['sensor'])} ({_f(f['chase'])}"
                      f" / {_f(f['mean'])}) | {_f(lim)}{rule} | {acc} |")
     lines += ["", f"The full-preview limit is at or below every controller and the sensor "
               f"preview on {summary['full_lowest']} of {summary['seabeds']} seabeds. The "
               f"regulator is ahead of `pid` on {summary['ahead_of_pid']} of "
               f"{summary['seabeds']} seabeds"
               + ("." if not summary["behind_pid"] else "; behind it on: " + ", ".join(
-                  f"{b['family']} `{b['name'][:40]}` ({b['regulator']:.3g} vs {b['pid']:.3g} m)"
+                  f"{b['family']} `{_short_name(b['name'])}` ({b['regulator']:.3g} vs "
+                  f"{b['pid']:.3g} m)"
                   for b in summary["behind_pid"]) + "."), "",
               "The shipped transects on [600, 1000] s (`bottomfollow bound CONFIG --seabed S`, "
               "one process; full preview in windows of 80 + 20 s, the receding horizon "
