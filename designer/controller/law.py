@@ -1,0 +1,134 @@
+"""The law and the safety layer of the Python reference: the reference depth, the
+floor, eq. (11c) and (13), the pitch envelope and the saturations (``bf_back`` and
+``bf_law`` of the generated C; :mod:`.reference`)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .reference import ReferenceController
+
+
+def back(c: ReferenceController, flags: int, reinit: bool, kf: bool, pitch: float
+          ) -> tuple[float, float, int]:
+    """Steps 5 to 7 (``bf_back``): re-initialisation, the reference depth, the law;
+    the pitch envelope acts on ``pitch`` when it is valid (the AHRS's), else on
+    ``eta_theta``."""
+    if reinit:
+        flags |= c.flags["REINIT"]
+        c._reset()
+    shift = c.eta1[0] - c.h_d
+    if abs(shift) > c.recenter_m:
+        new_ref = c.z_ref + shift
+        applied = new_ref - c.z_ref
+        c.z_ref = new_ref
+        c.eta1[0] = c.eta1[0] - applied
+        c.eta2[0] = c.eta2[0] - applied
+        c.z_s_hold = c.z_s_hold - applied
+        c.z_hold = c.z_hold - applied
+        c.trk[0] = c.trk[0] - applied
+        for i in range(c.hist):
+            c.hist_buf[2 * i] = c.hist_buf[2 * i] - applied
+    zf = c.z_s_hold
+    if kf:
+        n = c.n_xi
+        fe = 0.0
+        var = 0.0
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc = acc + c.P[i * n + j] * c.F[j]
+            var = var + c.F[i] * acc
+            fe = fe + c.F[i] * c.eta2[i]
+        zf = fe - c.floor_sigmas * math.sqrt(var if var > 0.0 else 0.0)
+    u, q, flags = c._law(flags, zf, kf, pitch)
+    c.q_prev = q
+    return u, q, flags
+
+
+def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
+         ) -> tuple[float, float, int]:
+    fl = c.flags
+    eta1 = c.eta1
+    eta2 = c.eta2
+    if c.outage_active:
+        # outage: hold depth z_hold over an assumed flat seabed
+        pz, pw, pth, alpha = c.z_hold, 0.0, 0.0, 0.0
+    else:
+        pz = 0.0
+        for i in range(c.n_xi):
+            pz = pz + c.F[i] * eta2[i]
+        xb = eta2[1:]
+        if kf and c.tracker:
+            # the slope tracker's slope below the vehicle, on the first harmonic
+            sl0 = 0.0
+            for i, om in enumerate(c.Omega):
+                sl0 = sl0 + om * eta2[2 + 2 * i]
+            st = c.trk[1]
+            if c.trk_shrink2 > 0.0:
+                s2 = st * st
+                st = st * (s2 / (s2 + c.trk_shrink2 * c.trk_p[2]))
+            xb[1] = xb[1] + (st - sl0) / c.Omega[0]
+        pw, pth, alpha, clamped = c.table(xb)
+        if clamped:
+            flags |= fl["TABLE_CLAMPED"]
+            if not kf:
+                # off the table the regulator mappings do not hold: the
+                # simpler law of Section 5 on the measured seabed depth
+                pz, pw, pth, alpha = c.z_s_hold, 0.0, 0.0, 0.0
+    K = c.K
+    ez = eta1[0] - pz
+    if ez > c.e_max:
+        ez = c.e_max
+        flags |= fl["DEPTH_ERROR_BOUNDED"]
+    elif ez < -c.e_max:
+        ez = -c.e_max
+        flags |= fl["DEPTH_ERROR_BOUNDED"]
+    if not c.outage_active:
+        # altitude floor: eta_z - z_s = h_d - (estimated altitude)
+        deficit = (eta1[0] - zf) - c.floor_m
+        if deficit > ez:
+            ez = deficit if deficit < 5.0 * c.e_max else 5.0 * c.e_max
+            flags |= fl["ALT_FLOOR"]
+    q = alpha
+    q = q + K[0] * ez
+    q = q + K[1] * (eta1[1] - pw)
+    q = q + K[2] * (eta1[2] - pth)
+    th = eta1[2]
+    u = (c.V_d - eta1[1] * math.sin(th)) / math.cos(th)
+    up = c.k_env * (c.theta_env - th)
+    lo = c.k_env * (-c.theta_env - th)
+    if c._pitch_ok(pitch):
+        upm = c.k_env * (c.theta_env_ahrs - pitch)
+        lom = c.k_env * (-c.theta_env_ahrs - pitch)
+        up = upm if upm < up else up
+        lo = lom if lom > lo else lo
+    if q > up:
+        q = up
+        flags |= fl["PITCH_ENVELOPE"]
+    if q < lo:
+        q = lo
+        flags |= fl["PITCH_ENVELOPE"]
+    qm = c.q_max
+    if q > qm:
+        q = qm
+        flags |= fl["Q_SATURATED"]
+    elif q < -qm:
+        q = -qm
+        flags |= fl["Q_SATURATED"]
+    um = c.u_max
+    if u > um:
+        u = um
+        flags |= fl["U_SATURATED"]
+    elif u < -um:
+        u = -um
+        flags |= fl["U_SATURATED"]
+    if not (-qm <= q <= qm):
+        q = 0.0
+        flags |= fl["OUTPUT_GUARD"]
+    if not (-um <= u <= um):
+        u = c.V_d
+        flags |= fl["OUTPUT_GUARD"]
+    return u, q, flags

@@ -1,0 +1,195 @@
+"""The seabed estimator of the echo-sounder path in the Python reference: the answering
+direction, the measurement row ``H(d) = F exp(S d / V_d)``, the exo-state Kalman filter
+with its speed scale, the slope tracker and the spreading of the corrections
+(``bf_answer`` ... ``bf_trk_update`` of the generated C; :mod:`.reference`)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .reference import ReferenceController
+
+
+def answer(c: ReferenceController, a: float, slope: float) -> float:
+    """Direction of the first echo for the axis at ``a`` (``bf_answer``)."""
+    phi = a
+    if c.r_half > 0.0:
+        phi = -math.atan(slope)
+        if phi < a - c.r_half:
+            phi = a - c.r_half
+        if phi > a + c.r_half:
+            phi = a + c.r_half
+    return phi
+
+
+def row(c: ReferenceController, d: float) -> list[float]:
+    """``H(d) = F exp(S d / V_d)`` (``bf_row``)."""
+    h = [1.0] + [0.0] * (c.n_xi - 1)
+    for i, om in enumerate(c.Omega):
+        ang = om * d
+        h[1 + 2 * i] = math.cos(ang)
+        h[2 + 2 * i] = math.sin(ang)
+    return h
+
+
+def slope(c: ReferenceController, xi: list[float], d: float) -> float:
+    """Seabed slope ``d`` ahead (``bf_slope``)."""
+    sl = 0.0
+    for i, om in enumerate(c.Omega):
+        ang = om * d
+        sl = sl + om * (math.cos(ang) * xi[2 + 2 * i] - math.sin(ang) * xi[1 + 2 * i])
+    return sl
+
+
+def kf_predict(c: ReferenceController) -> None:
+    """``xi <- Phi (I + delta dt S) xi`` and the covariance of ``(xi, delta)``, ``g =
+    dt S Phi xi`` its Jacobian in ``delta`` (``bf_kf_predict``)."""
+    n = c.n_xi
+    Phi, P = c.Phi, c.P
+    x = [0.0] * n
+    y = [0.0] * n
+    g = [0.0] * n
+    cx = [0.0] * n
+    pending = c.corr_left > 0
+    for i in range(n):
+        acc = 0.0
+        acd = 0.0
+        acp = 0.0
+        for j in range(n):
+            acc = acc + Phi[i][j] * c.eta2[j]
+            acp = acp + Phi[i][j] * c.p_xs[j]
+            if pending:
+                acd = acd + Phi[i][j] * c.corr[j]
+        x[i] = acc
+        y[i] = acd
+        cx[i] = acp
+    for i, w in enumerate(c.rot_dt):
+        a, b = 1 + 2 * i, 2 + 2 * i
+        g[a] = w * x[b]
+        g[b] = -(w * x[a])
+        ya = y[a]
+        y[a] = ya + c.spd * (w * y[b])
+        y[b] = y[b] - c.spd * (w * ya)
+    t = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        c.eta2[i] = x[i] + c.spd * g[i]
+        if pending:
+            c.corr[i] = y[i]
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc = acc + Phi[i][k] * P[k * n + j]
+            t[i][j] = acc
+    pss = c.p_ss
+    for i in range(n):
+        for j in range(i, n):
+            acc = 0.0
+            for k in range(n):
+                acc = acc + t[i][k] * Phi[j][k]
+            if i == j:
+                acc = acc + c.q_dt[i]
+            acc = acc + (cx[i] * g[j] + g[i] * cx[j]) + pss * (g[i] * g[j])
+            P[i * n + j] = acc
+            P[j * n + i] = acc
+        c.p_xs[i] = cx[i] + pss * g[i]
+    c.p_ss = pss + c.speed_q_dt
+
+
+def kf_update(c: ReferenceController, ph: list[float], pd: float, nu: float, s: float) -> None:
+    """The Kalman update, ``pd = p_xs . H`` (``bf_kf_update``)."""
+    n = c.n_xi
+    P = c.P
+    k = [0.0] * n
+    for i in range(n):
+        k[i] = ph[i] / s
+        c.corr[i] = (c.corr[i] if c.corr_left > 0 else 0.0) + k[i] * nu
+    c.corr_left = c.spread
+    ks = pd / s
+    sp = c.spd + ks * nu
+    if sp > c.speed_max:
+        sp = c.speed_max
+    if sp < -c.speed_max:
+        sp = -c.speed_max
+    c.spd = sp
+    for i in range(n):
+        for j in range(i, n):
+            v = P[i * n + j] - ph[i] * k[j]
+            if i == j and not v >= c.p_min:
+                v = c.p_min
+            P[i * n + j] = v
+            P[j * n + i] = v
+        c.p_xs[i] = c.p_xs[i] - ph[i] * ks
+    v = c.p_ss - pd * ks
+    c.p_ss = v if v >= 0.0 else 0.0
+
+
+def p_reset(c: ReferenceController) -> None:
+    """``P = diag(P0)``, no correction pending (``bf_p_reset``)."""
+    n = c.n_xi
+    c.P = [0.0] * (n * n)
+    for i in range(n):
+        c.P[i * n + i] = c.p0[i]
+    c.p_xs = [0.0] * n
+    c.p_ss = c.speed_p0
+    c.corr_left = 0  # corr and trk_corr are read only while corr_left > 0
+    c.trk = [c.eta2[0], 0.0]
+    c.trk_p = [c.trk_p0[0], 0.0, c.trk_p0[1]]
+    c.trk_corr = [0.0, 0.0]
+
+
+def spread(c: ReferenceController) -> None:
+    """One period's share of the pending corrections (``bf_spread``)."""
+    if c.corr_left > 0:
+        f = 1.0 / float(c.corr_left)
+        for i in range(c.n_xi):
+            dx = c.corr[i] * f
+            c.eta2[i] = c.eta2[i] + dx
+            c.corr[i] = c.corr[i] - dx
+        if c.tracker:
+            for i in range(2):
+                dx = c.trk_corr[i] * f
+                c.trk[i] = c.trk[i] + dx
+                c.trk_corr[i] = c.trk_corr[i] - dx
+        c.corr_left -= 1
+
+
+def trk_predict(c: ReferenceController) -> None:
+    """The slope tracker over one period (``bf_trk_predict``)."""
+    dx = (c.V_d + c.V_d * c.spd) * c.dt
+    pzs = c.trk_p[1]
+    pss = c.trk_p[2]
+    c.trk[0] = c.trk[0] + dx * c.trk[1]
+    if c.corr_left > 0:
+        c.trk_corr[0] = c.trk_corr[0] + dx * c.trk_corr[1]
+    c.trk_p[0] = c.trk_p[0] + dx * (2.0 * pzs + dx * pss) + c.trk_q_dt[0]
+    c.trk_p[1] = pzs + dx * pss
+    c.trk_p[2] = pss + c.trk_q_dt[1]
+
+
+def trk_update(c: ReferenceController, d: float, z: float, r2: float) -> None:
+    """The slope tracker's update with the sample ``z`` placed ``d`` ahead, of
+    variance ``r2`` (``bf_trk_update``; before :meth:`_kf_update`)."""
+    pending = c.corr_left > 0
+    z0 = c.trk[0] + c.trk_corr[0] if pending else c.trk[0]
+    s0 = c.trk[1] + c.trk_corr[1] if pending else c.trk[1]
+    p = c.trk_p
+    a = p[0] + d * p[1]
+    b = p[1] + d * p[2]
+    s = r2 + (a + d * b)
+    nu = z - (z0 + d * s0)
+    kz = a / s
+    ks = b / s
+    c.trk_corr[0] = (c.trk_corr[0] if pending else 0.0) + kz * nu
+    c.trk_corr[1] = (c.trk_corr[1] if pending else 0.0) + ks * nu
+    v = p[0] - a * kz
+    p[0] = v if v >= c.p_min else c.p_min
+    p[1] = p[1] - a * ks
+    v = p[2] - b * ks
+    p[2] = v if v >= c.p_min else c.p_min
+
+
+def reseed(c: ReferenceController, zpt: float) -> None:
+    c.eta2 = [zpt] + [0.0] * (c.n_xi - 1)
+    c._p_reset()
