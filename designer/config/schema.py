@@ -287,6 +287,17 @@ class Safety:
         ``floor_m`` below ``h_d`` while the regulator's depth error says less
         (the seabed observer lags on steep terrain), the measured deficit
         drives ``K`` instead.
+    clearance_m : float or None
+        Minimum altitude (m) the clearance layer enforces on both entry points, in
+        ``(0, h_d)`` (docs/clearance.md). ``None``: ``0.4 h_d``, which leaves ``0.6 h_d``
+        for a pull-up's loss from the worst pitch and for a step in the blind zone.
+    slope_max : float or None
+        Largest seabed slope ahead (rise over run, -) the clearance guarantee covers,
+        in ``(0, tan theta_max)``. ``None``: ``tan(theta_max / 2)``: a vehicle climbing
+        at the envelope outruns it with half the pitch range to spare.
+    latency_margin_s : float
+        How far (s, in ``[0, 5]``) the echo sounder's latency may be off the design's
+        while the guarantee holds (docs/clearance.md).
     """
 
     depth_error_max: float | None = None
@@ -298,6 +309,9 @@ class Safety:
     outage_s: float = 5.0
     outage_climb_m: float = 5.0
     floor_m: float = 1.0
+    clearance_m: float | None = None
+    slope_max: float | None = None
+    latency_margin_s: float = 1.0
 
 
 #: Names of the sensor presets of :mod:`bottomfollow.designer.sim.sensors` (the

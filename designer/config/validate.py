@@ -186,6 +186,16 @@ def validate(cfg: Config) -> None:
         raise ConfigError("safety.outage_s", "must be >= sampling.dt_altimeter")
     if not 0 <= sf.gate_max_reject <= 1000:
         raise ConfigError("safety.gate_max_reject", "must be in [0, 1000]")
+    if sf.clearance_m is not None and not 0.0 < sf.clearance_m < cfg.mission.h_d:
+        raise ConfigError("safety.clearance_m", f"must be in (0, mission.h_d = "
+                          f"{cfg.mission.h_d:g}), got {sf.clearance_m:g}")
+    tan_max = math.tan(math.radians(lim.theta_max_deg))
+    if sf.slope_max is not None and not 0.0 < sf.slope_max < tan_max:
+        raise ConfigError("safety.slope_max", f"must be in (0, tan(limits.theta_max_deg) = "
+                          f"{tan_max:.4g}), got {sf.slope_max:g}")
+    if not 0.0 <= sf.latency_margin_s <= 5.0:
+        raise ConfigError("safety.latency_margin_s",
+                          f"must be in [0, 5] s, got {sf.latency_margin_s:g}")
     ro = cfg.range_observer
     for name in ("process_gain", "mean_process_gain", "slope_process_gain", "sigma_min_m",
                  "floor_sigmas", "gate_sigmas", "pitch_sigma_deg", "direction_sigma_deg"):

@@ -26,6 +26,7 @@ FLAGS: dict[str, int] = {
     "DEPTH_ERROR_BOUNDED": 1 << 11,
     "ALT_FLOOR": 1 << 12,
     "OUTPUT_GUARD": 1 << 13,
+    "CLEARANCE": 1 << 14,
 }
 
 #: One-line meaning of each flag (emitted beside the C ``#define``).
@@ -45,6 +46,8 @@ FLAG_DOCS: dict[str, str] = {
     "DEPTH_ERROR_BOUNDED": "depth error fed to K bounded (capture glide)",
     "ALT_FLOOR": "measured altitude deficit drives K (seabed estimate lags or is off the table)",
     "OUTPUT_GUARD": "the final guard replaced a non-finite u_ref or q_ref (NaN reached the law)",
+    "CLEARANCE": ("the clearance layer raised q_ref: a pull-up started now would come within "
+                  "its band of clearance_m (docs/clearance.md)"),
 }
 
 

@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from .safety import clearance
+
 if TYPE_CHECKING:
     from .reference import ReferenceController
 
@@ -97,7 +99,10 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
     q = q + K[1] * (eta1[1] - pw)
     q = q + K[2] * (eta1[2] - pth)
     th = eta1[2]
-    u = (c.V_d - eta1[1] * math.sin(th)) / math.cos(th)
+    sth = math.sin(th)
+    cth = math.cos(th)
+    u = (c.V_d - eta1[1] * sth) / cth
+    q, flags = clearance(c, q, flags, zf, u, sth, cth, kf, pitch)
     up = c.k_env * (c.theta_env - th)
     lo = c.k_env * (-c.theta_env - th)
     if c._pitch_ok(pitch):

@@ -11,6 +11,7 @@ import numpy as np
 
 from ...codegen.render import canonical_json, params_digest
 from ..config import CollocationMethod
+from ..design.clearance import THETA_EST_MAX_DEG, clearance_params
 from ..design.range_observer import range_params
 from ..model import fp_parameters
 from ..regulator import parity_coefficients
@@ -52,6 +53,8 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
      "bf_step_range: slope tracker, [seabed depth below - z_ref (m), slope (-)]"),
     ("trk_p", "bf_real", 3, "bf_step_range: its covariance [P_zz (m^2), P_zs (m), P_ss (-)]"),
     ("trk_corr", "bf_real", 2, "bf_step_range: its correction still to apply (m, -)"),
+    ("nu_last", "bf_real", None,
+     "bf_step_range: innovation of the last echo the filter took (m; < 0: shallower)"),
 )
 
 #: C dimension of each symbolic length of :data:`STATE_MEMBERS`.
@@ -65,9 +68,7 @@ def member_length(n: int | str | None, n_xi: int, hist: int) -> int:
     return {"n_xi": n_xi, "n_xi2": n_xi * n_xi, "hist2": 2 * hist}.get(str(n), None) or int(n)
 
 #: Schema version of :func:`controller_params`.
-PARAMS_SCHEMA = 4
-#: Bound (deg) of the pitch estimate (at least ``limits.theta_max_deg``).
-THETA_EST_MAX_DEG = 80.0
+PARAMS_SCHEMA = 5
 #: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.
 DEPTH_MAX = 1.0e4
 #: Largest ``|state|`` accepted before re-initialisation (m, m/s, rad).
@@ -208,6 +209,8 @@ def controller_params(design: Any) -> dict[str, Any]:
     outage_steps = int(round(outage_ratio)) if abs(outage_ratio - round(outage_ratio)) < 1e-9 \
         else int(math.floor(outage_ratio))
     rng = range_params(cfg, S, dt)
+    clr = dict(design.clearance) if design.clearance else clearance_params(cfg, dt)
+    clr["gain"] = 2.0 * float(lim.q_max) / float(clr["band_m"])
     try:
         version = importlib.metadata.version("bottomfollow")
     except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
@@ -258,6 +261,7 @@ def controller_params(design: Any) -> dict[str, Any]:
                    "length": member_length(n, n_xi, int(rng["hist"])), "doc": doc}
                   for name, ctype, n, doc in STATE_MEMBERS],
         "range": rng,
+        "clearance": clr,
         "flags": dict(FLAGS),
         "flag_docs": dict(FLAG_DOCS),
         "table": _table_params(design.table),

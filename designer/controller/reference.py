@@ -80,8 +80,9 @@ history of ``hist`` periods; the exo-state and its covariance are predicted by
 its latency, placed at ``d`` ahead and depth ``z_p + r cos(phi)``
 (:mod:`bottomfollow.designer.design.range_observer`), gated at
 ``max(gate_m, gate_sigmas sqrt(s))`` and used in a Kalman update whose correction
-is spread over a ping period; the altitude floor acts on ``F eta2`` less
-``floor_sigmas`` standard deviations.
+is spread over the interval since the last accepted sample; the altitude floor acts on
+``F eta2`` less ``floor_sigmas`` standard deviations; the clearance barrier
+(:mod:`.safety`) ends the law of both paths.
 """
 
 from __future__ import annotations
@@ -209,7 +210,6 @@ class ReferenceController:
         self.floor_sigmas = float(r["floor_sigmas"])
         self.gate_sigmas = float(r["gate_sigmas"])
         self.p_min = float(r["p_min"])
-        self.spread = int(r["spread"])
         self.corr = [0.0] * self.n_xi
         self.corr_left = 0
         self.sigma_pitch = float(r["sigma_pitch"])
@@ -226,6 +226,24 @@ class ReferenceController:
         self.trk = [0.0, 0.0]
         self.trk_p = [0.0, 0.0, 0.0]
         self.trk_corr = [0.0, 0.0]
+        self.nu_last = 0.0
+        self.spread_max = int(r["spread_max"])
+        cl = p["clearance"]
+        self.clr_m = float(cl["clearance_m"])
+        self.clr_theta0 = float(cl["theta0"])
+        self.clr_inv_dth = float(cl["inv_dtheta"])
+        self.clr_loss = [[float(v) for v in row] for row in cl["loss"]]
+        self.clr_n = len(self.clr_loss[0])
+        self.clr_top = float(self.clr_n - 1)
+        self.clr_ns = len(self.clr_loss)
+        self.clr_stop = float(self.clr_ns - 1)
+        self.clr_slope = float(cl["slope_max"])
+        self.clr_slope0 = float(cl["slope0"])
+        self.clr_inv_ds = float(cl["inv_dslope"])
+        self.clr_rise = float(cl["rise_per_step"])
+        self.clr_lat_rise = float(cl["lat_rise"])
+        self.clr_lat = float(cl["latency_margin_s"])
+        self.clr_gain = float(cl["gain"])
         self.spd = 0.0
         self.p_xs = [0.0] * self.n_xi
         self.p_ss = 0.0
@@ -302,6 +320,7 @@ class ReferenceController:
             "trk": list(self.trk),
             "trk_p": list(self.trk_p),
             "trk_corr": list(self.trk_corr),
+            "nu_last": self.nu_last,
         }
 
     def restore(self, snap: dict[str, Any]) -> None:
@@ -331,6 +350,7 @@ class ReferenceController:
         self.trk = [float(v) for v in snap["trk"]]
         self.trk_p = [float(v) for v in snap["trk_p"]]
         self.trk_corr = [float(v) for v in snap["trk_corr"]]
+        self.nu_last = float(snap["nu_last"])
         if len(self.trk) != 2 or len(self.trk_p) != 3 or len(self.trk_corr) != 2:
             raise ValueError("snapshot has the wrong slope-tracker dimensions")
         if len(self.P) != self.n_xi * self.n_xi or len(self.hist_buf) != 2 * self.hist:
@@ -566,6 +586,7 @@ class ReferenceController:
                     if self.tracker:
                         self._trk_update(d, zpt, r2)
                     self._kf_update(ph, pd, nu, s)
+                    self.nu_last = nu
                 self._accept(zpt)
         else:
             flags |= self._no_sample(fresh)

@@ -105,7 +105,10 @@ def kf_update(c: ReferenceController, ph: list[float], pd: float, nu: float, s: 
     for i in range(n):
         k[i] = ph[i] / s
         c.corr[i] = (c.corr[i] if c.corr_left > 0 else 0.0) + k[i] * nu
-    c.corr_left = c.spread
+    # spread over the actual interval since the last accepted sample (this period
+    # included), at most spread_max periods (the slowest ping rate covered)
+    sp = c.alt_age_steps + 1
+    c.corr_left = sp if sp < c.spread_max else c.spread_max
     ks = pd / s
     sp = c.spd + ks * nu
     if sp > c.speed_max:
@@ -137,6 +140,7 @@ def p_reset(c: ReferenceController) -> None:
     c.trk = [c.eta2[0], 0.0]
     c.trk_p = [c.trk_p0[0], 0.0, c.trk_p0[1]]
     c.trk_corr = [0.0, 0.0]
+    c.nu_last = 0.0
 
 
 def spread(c: ReferenceController) -> None:

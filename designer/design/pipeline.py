@@ -21,6 +21,7 @@ from ..config import CollocationMethod, Config
 from ..instruments import from_config, history_length
 from ..model import Model, build_model
 from ..regulator import RegulatorTable
+from .clearance import clearance_params, clearance_summary
 from .gains import GainSet, design_gains
 from .range_observer import echo_loop_margins
 from .stability import Stability, analyse
@@ -40,6 +41,7 @@ class Design:
     residuals: dict[str, Any]
     timing: dict[str, float] = field(default_factory=dict)
     echo_loop: dict[str, Any] = field(default_factory=dict)
+    clearance: dict[str, Any] = field(default_factory=dict)
 
     def q_r_osc(self, xi_osc: np.ndarray) -> np.ndarray:
         """``alpha_q - K pi`` over the oscillating coordinates (rad/s); ``eta1 = 0``."""
@@ -93,6 +95,8 @@ class Design:
             },
             "regulator": reg,
             "stability": {**st.summary(), "echo_loop": self.echo_loop},
+            "safety": {"clearance": clearance_summary(
+                self.clearance or clearance_params(self.cfg, self.cfg.sampling.dt_control))},
             "timing_s": {k: round(v, 6) for k, v in self.timing.items()},
         }
 
@@ -217,5 +221,6 @@ def run_design(cfg: Config, progress: Progress | None = None) -> Design:
         hq = regulator_hessian_q(table, model, gains.K)
         stab = stage("stability", lambda: analyse(cfg, model, gains, hq))
         echo = stage("echo loop", lambda: echo_loop_margins(cfg, model, gains))
+        clear = stage("clearance", lambda: clearance_params(cfg, cfg.sampling.dt_control))
     timing["total"] = time.perf_counter() - t_all
-    return Design(cfg, model, gains, table, stab, residuals, timing, echo)
+    return Design(cfg, model, gains, table, stab, residuals, timing, echo, clear)

@@ -63,6 +63,10 @@ from ..regulator import linear_regulator
 
 #: Floor of the covariance's diagonal (m^2): keeps it positive in single precision.
 P_MIN = 1.0e-9
+#: Slowest ping rate (Hz) the estimator covers (issue 19 item 2: 1 to 20 Hz): a
+#: correction is spread over the interval since the last accepted sample, at most
+#: ``1 / (SLOWEST_PING_HZ dt)`` control periods (``spread_max``).
+SLOWEST_PING_HZ = 1.0
 def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     """The constants of the echo-sounder path (units in the keys' comments).
 
@@ -81,9 +85,11 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     dict
         ``vertical`` (the ideal altimeter: the range is the vertical altitude),
         ``mount``, ``half_beam`` (rad), ``range_max`` (m), ``two_over_c`` (s/m),
-        ``delay`` (s), ``hist`` (``BF_HIST``), ``spread`` (control periods per ping:
-        each Kalman correction is applied over that many, so that the pings' steps
-        in the estimate do not become steps of ``q_ref``), ``Phi`` (``exp(S dt)`` with the
+        ``delay`` (s), ``hist`` (``BF_HIST``), ``spread`` (control periods per ping of
+        the design's rate, for the stability analysis), ``spread_max`` (the controller
+        applies each Kalman correction over the periods since the last accepted
+        sample, at most this many, so that the pings' steps in the estimate do not
+        become steps of ``q_ref`` at any ping rate), ``Phi`` (``exp(S dt)`` with the
         harmonic blocks damped by ``exp(-harmonic_damping dt V_d / T_x)``, row-major
         nested lists), ``q_dt`` (diagonal of ``Q dt``, m^2), ``p0`` (diagonal of the
         initial covariance, m^2), ``Omega`` (harmonic wavenumbers, rad/m),
@@ -147,6 +153,7 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         "delay": float(e.processing_delay_s),
         "hist": history_length(sensors, dt),
         "spread": ping_steps(sensors, float(cfg.sampling.dt_altimeter), dt),
+        "spread_max": max(1, int(round(1.0 / (SLOWEST_PING_HZ * dt)))),
         "Phi": np.asarray(Phi, dtype=float).tolist(),
         "q_dt": q_dt,
         "p0": p0,

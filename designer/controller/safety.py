@@ -1,0 +1,97 @@
+"""The clearance layer of the Python reference (``bf_clearance`` of the generated C).
+
+The model, the table and the guarantee's assumptions are in
+:mod:`..design.clearance` (and ``docs/clearance.md``); this is the online part,
+operation for operation as the C::
+
+    clr = ((z_low - eta_z) + h_d) - loss(theta, rise) - rise_per_step min(age, outage_steps)
+          - (lat_rise + L |z'|)
+    q_ref >= q_max - gain (clr - clearance_m),   gain = 2 q_max / band
+
+with ``z_low`` the floor's seabed (m, relative to ``z_ref``), less the last echo's
+innovation where the echo came shallower than predicted (``nu_last < 0``: the estimate
+lags or is biased, e.g. by a latency off the design's), ``theta`` the AHRS pitch
+when valid (else ``eta_theta``), ``rise = min(s_u + slope_max, max(s_u, slope_max))``
+with ``s_u`` the estimated rise slope below (``-F S eta2 / V_d``) raised ``floor_sigmas``
+std, ``loss`` bilinear in the table over the pitch and the rise, and
+``z' = -u_r sin(eta_theta) + eta_w cos(eta_theta)`` (eq. 1b on the estimates).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .reference import ReferenceController
+
+
+def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float, sth: float,
+              cth: float, kf: bool, pitch: float) -> tuple[float, int]:
+    """``q_ref`` raised by the clearance barrier, and the flags (``bf_clearance``).
+
+    Parameters
+    ----------
+    q : float
+        The law's ``q_ref`` before the envelope (rad/s).
+    zf : float
+        Seabed depth below the vehicle, lowered by ``floor_sigmas`` std (m, rel. ``z_ref``).
+    u : float
+        ``u_r`` of eq. (13) before its saturation (m/s).
+    sth, cth : float
+        ``sin``, ``cos`` of ``eta_theta``.
+    kf : bool
+        ``bf_step_range`` (the slope's variance from ``P``); else ``bf_step`` (none).
+    pitch : float
+        AHRS pitch (rad; NaN: none).
+    """
+    th = pitch if c._pitch_ok(pitch) else c.eta1[2]
+    ti = (th - c.clr_theta0) * c.clr_inv_dth
+    if not ti >= 0.0:
+        ti = 0.0
+    if ti > c.clr_top:
+        ti = c.clr_top
+    i = int(ti)
+    if i > c.clr_n - 2:
+        i = c.clr_n - 2
+    f = ti - float(i)
+    # the rise ahead: the estimated slope below (raised floor_sigmas std), at most
+    # slope_max steeper, and no steeper than the larger of the two
+    n = c.n_xi
+    sl = 0.0
+    vs = 0.0
+    for a, om in enumerate(c.Omega):
+        sl = sl + om * c.eta2[2 + 2 * a]
+        if kf:
+            for b, om2 in enumerate(c.Omega):
+                vs = vs + om * (om2 * c.P[(2 + 2 * a) * n + 2 + 2 * b])
+    su = c.floor_sigmas * math.sqrt(vs if vs > 0.0 else 0.0) - sl
+    rise = su + c.clr_slope
+    hi = su if su > c.clr_slope else c.clr_slope
+    if hi < rise:
+        rise = hi
+    sj = (rise - c.clr_slope0) * c.clr_inv_ds
+    if not sj >= 0.0:
+        sj = 0.0
+    if sj > c.clr_stop:
+        sj = c.clr_stop
+    j = int(sj)
+    if j > c.clr_ns - 2:
+        j = c.clr_ns - 2
+    g = sj - float(j)
+    r0 = c.clr_loss[j]
+    r1 = c.clr_loss[j + 1]
+    la = r0[i] + f * (r0[i + 1] - r0[i])
+    lb = r1[i] + f * (r1[i + 1] - r1[i])
+    loss = la + g * (lb - la)
+    age = c.alt_age_steps if c.alt_age_steps < c.outage_steps else c.outage_steps
+    if c.nu_last < 0.0:
+        zf = zf + c.nu_last  # the last echo came shallower than the estimate predicted
+    zdot = -(u * sth) + c.eta1[1] * cth
+    clr = ((zf - c.eta1[0]) + c.h_d) - loss - c.clr_rise * float(age) \
+        - (c.clr_lat_rise + c.clr_lat * math.fabs(zdot))
+    qlo = c.q_max - c.clr_gain * (clr - c.clr_m)
+    if qlo > q:
+        q = qlo
+        flags |= c.flags["CLEARANCE"]
+    return q, flags
