@@ -146,6 +146,8 @@ class ReferenceController:
     _accept = vehicle.accept
     _no_sample = vehicle.no_sample
     _outage = vehicle.outage
+    _range_ok = seabed.range_ok
+    _pitch_ok = seabed.pitch_ok
     _answer = seabed.answer
     _row = seabed.row
     _slope = seabed.slope
@@ -463,12 +465,6 @@ class ReferenceController:
         return self._back(flags, reinit, False, math.nan)
 
     # ------------------------------------------------------ echo-sounder path
-
-    def _range_ok(self, r: float) -> bool:
-        return math.isfinite(r) and 0.0 < r < self.r_max and r <= self.altitude_max
-
-    def _pitch_ok(self, pitch: float) -> bool:
-        return math.isfinite(pitch) and abs(pitch) <= self.theta_est_max
 
     def init_range(self, depth: float, rng: float, pitch: float) -> None:
         """Start from the first raw range and the AHRS pitch (``bf_init_range``).

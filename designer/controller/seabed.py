@@ -12,6 +12,16 @@ if TYPE_CHECKING:
     from .reference import ReferenceController
 
 
+def range_ok(c: ReferenceController, r: float) -> bool:
+    """A usable range (``bf_range_ok``): finite, in ``(0, range_max)``, within ``altitude_max``."""
+    return math.isfinite(r) and 0.0 < r < c.r_max and r <= c.altitude_max
+
+
+def pitch_ok(c: ReferenceController, pitch: float) -> bool:
+    """A usable AHRS pitch (``bf_pitch_ok``): finite, within ``theta_est_max``."""
+    return math.isfinite(pitch) and abs(pitch) <= c.theta_est_max
+
+
 def answer(c: ReferenceController, a: float, slope: float) -> float:
     """Direction of the first echo for the axis at ``a`` (``bf_answer``)."""
     phi = a
@@ -107,8 +117,8 @@ def kf_update(c: ReferenceController, ph: list[float], pd: float, nu: float, s: 
         c.corr[i] = (c.corr[i] if c.corr_left > 0 else 0.0) + k[i] * nu
     # spread over the actual interval since the last accepted sample (this period
     # included), at most spread_max periods (the slowest ping rate covered)
-    sp = c.alt_age_steps + 1
-    c.corr_left = sp if sp < c.spread_max else c.spread_max
+    left = c.alt_age_steps + 1
+    c.corr_left = left if left < c.spread_max else c.spread_max
     ks = pd / s
     sp = c.spd + ks * nu
     if sp > c.speed_max:
