@@ -1252,6 +1252,25 @@ void bf_init(bf_controller *c, bf_real depth, bf_real altitude)
     bf_reset(c);
 }
 
+/* The cell of the fractional table index t over n points, clamped to the table (NaN:
+   the first), and the fraction f within it. */
+static uint32_t bf_clr_cell(bf_real t, uint32_t n, bf_real *f)
+{
+    uint32_t i;
+    if (!(t >= BF_R(0.0))) {
+        t = BF_R(0.0);
+    }
+    if (t > (bf_real)(n - 1u)) {
+        t = (bf_real)(n - 1u);
+    }
+    i = (uint32_t)t;
+    if (i > n - 2u) {
+        i = n - 2u;
+    }
+    *f = t - (bf_real)i;
+    return i;
+}
+
 /* The clearance barrier: the clearance a maximum pull-up started now keeps, predicted
    from the seabed below zf (floor_sigmas std shallower), the pull-up's loss from the
    pitch (the AHRS's, else eta_theta) and the rise ahead, the seabed's possible rise since the last sample
@@ -1266,22 +1285,12 @@ static bf_real bf_clearance(const bf_controller *c, bf_real q, uint32_t *flags, 
     bf_real ti = (th - BF_CLR_THETA0) * BF_CLR_INV_DTH;
     bf_real sl = BF_R(0.0);
     bf_real vs = BF_R(0.0);
-    bf_real f, g, su, rise, hi, sj, la, lb, loss, zdot, clr, qlo;
+    bf_real f, g, su, rise, hi, la, lb, loss, zdot, clr, qlo;
     uint32_t i, j;
     size_t a, b;
     uint32_t age = (c->alt_age_steps < BF_ALT_OUTAGE_STEPS) ? c->alt_age_steps
                                                             : BF_ALT_OUTAGE_STEPS;
-    if (!(ti >= BF_R(0.0))) {
-        ti = BF_R(0.0);
-    }
-    if (ti > (bf_real)(BF_CLR_N - 1u)) {
-        ti = (bf_real)(BF_CLR_N - 1u);
-    }
-    i = (uint32_t)ti;
-    if (i > BF_CLR_N - 2u) {
-        i = BF_CLR_N - 2u;
-    }
-    f = ti - (bf_real)i;
+    i = bf_clr_cell(ti, BF_CLR_N, &f);
     /* the rise ahead: the estimated slope below (raised BF_FLOOR_SIGMAS std), at most
        BF_CLR_SLOPE steeper, and no steeper than the larger of the two */
     for (a = 0; a < BF_N_HARMONICS; ++a) {
@@ -1298,18 +1307,7 @@ static bf_real bf_clearance(const bf_controller *c, bf_real q, uint32_t *flags, 
     if (hi < rise) {
         rise = hi;
     }
-    sj = (rise - BF_CLR_SLOPE0) * BF_CLR_INV_DS;
-    if (!(sj >= BF_R(0.0))) {
-        sj = BF_R(0.0);
-    }
-    if (sj > (bf_real)(BF_CLR_NS - 1u)) {
-        sj = (bf_real)(BF_CLR_NS - 1u);
-    }
-    j = (uint32_t)sj;
-    if (j > BF_CLR_NS - 2u) {
-        j = BF_CLR_NS - 2u;
-    }
-    g = sj - (bf_real)j;
+    j = bf_clr_cell((rise - BF_CLR_SLOPE0) * BF_CLR_INV_DS, BF_CLR_NS, &g);
     la = bf_clr_loss[j][i] + f * (bf_clr_loss[j][i + 1u] - bf_clr_loss[j][i]);
     lb = bf_clr_loss[j + 1u][i] + f * (bf_clr_loss[j + 1u][i + 1u] - bf_clr_loss[j + 1u][i]);
     loss = la + g * (lb - la);

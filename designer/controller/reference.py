@@ -236,9 +236,7 @@ class ReferenceController:
         self.clr_inv_dth = float(cl["inv_dtheta"])
         self.clr_loss = [[float(v) for v in row] for row in cl["loss"]]
         self.clr_n = len(self.clr_loss[0])
-        self.clr_top = float(self.clr_n - 1)
         self.clr_ns = len(self.clr_loss)
-        self.clr_stop = float(self.clr_ns - 1)
         self.clr_slope = float(cl["slope_max"])
         self.clr_slope0 = float(cl["slope0"])
         self.clr_inv_ds = float(cl["inv_dslope"])

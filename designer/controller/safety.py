@@ -26,6 +26,19 @@ if TYPE_CHECKING:
     from .reference import ReferenceController
 
 
+def _cell(t: float, n: int) -> tuple[int, float]:
+    """The table cell of the fractional index ``t`` over ``n`` points, clamped to the table
+    (NaN: the first), and the fraction within it (``bf_clr_cell``)."""
+    if not t >= 0.0:
+        t = 0.0
+    if t > float(n - 1):
+        t = float(n - 1)
+    i = int(t)
+    if i > n - 2:
+        i = n - 2
+    return i, t - float(i)
+
+
 def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float, sth: float,
               cth: float, kf: bool, pitch: float) -> tuple[float, int]:
     """``q_ref`` raised by the clearance barrier, and the flags (``bf_clearance``).
@@ -46,15 +59,7 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
         AHRS pitch (rad; NaN: none).
     """
     th = pitch if c._pitch_ok(pitch) else c.eta1[2]
-    ti = (th - c.clr_theta0) * c.clr_inv_dth
-    if not ti >= 0.0:
-        ti = 0.0
-    if ti > c.clr_top:
-        ti = c.clr_top
-    i = int(ti)
-    if i > c.clr_n - 2:
-        i = c.clr_n - 2
-    f = ti - float(i)
+    i, f = _cell((th - c.clr_theta0) * c.clr_inv_dth, c.clr_n)
     # the rise ahead: the estimated slope below (raised floor_sigmas std), at most
     # slope_max steeper, and no steeper than the larger of the two
     n = c.n_xi
@@ -70,15 +75,7 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
     hi = su if su > c.clr_slope else c.clr_slope
     if hi < rise:
         rise = hi
-    sj = (rise - c.clr_slope0) * c.clr_inv_ds
-    if not sj >= 0.0:
-        sj = 0.0
-    if sj > c.clr_stop:
-        sj = c.clr_stop
-    j = int(sj)
-    if j > c.clr_ns - 2:
-        j = c.clr_ns - 2
-    g = sj - float(j)
+    j, g = _cell((rise - c.clr_slope0) * c.clr_inv_ds, c.clr_ns)
     r0 = c.clr_loss[j]
     r1 = c.clr_loss[j + 1]
     la = r0[i] + f * (r0[i + 1] - r0[i])
