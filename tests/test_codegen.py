@@ -719,9 +719,11 @@ def test_n2_design_generates_compiles_and_matches(n2: Design, builds: Builds) ->
     assert controller_params(n2)["table"]["kind"] == "chebyshev"
     # no 15 m depth jump here: with the (weaker) LQR observer gains it drives the
     # open-loop controller's pitch estimate to its 80 deg clamp and the estimates
-    # run away (bounded only by state_max), where float and double part ways
+    # run away (bounded only by state_max), where float and double part ways; without
+    # it the altitude stays near h_d: neither the floor nor the clearance layer acts
     errs = _compare_sequence(n2, builds, 3000, seed=2, jump=0.0,
-                             exclude=frozenset({"TABLE_CLAMPED", "U_SATURATED", "ALT_FLOOR"}))
+                             exclude=frozenset({"TABLE_CLAMPED", "U_SATURATED", "ALT_FLOOR",
+                                                "CLEARANCE"}))
     sb = portsmouth_transect()
 
     def seabed(x: float) -> float:
