@@ -24,7 +24,6 @@ from test_codegen import INPUT_BITS, TOL_FLOAT, Builds, _cast
 
 from bottomfollow.designer.cli import main
 from bottomfollow.designer.config import Sensor, default_config
-from bottomfollow.designer.controller.flags import FLAGS
 from bottomfollow.designer.controller.params import controller_params
 from bottomfollow.designer.controller.reference import ReferenceController
 from bottomfollow.designer.design import Design, run_design
@@ -161,28 +160,28 @@ def test_c_equals_python_bitwise(which: str, designs: dict[str, Design], builds:
                 assert np.mean((fc & INPUT_BITS) == (fp & INPUT_BITS)) > 0.99
                 c.init_range(seq[0][0], seq[0][1], seq[0][3])
                 worst = 0.0
-                worst_clr = 0.0
+                worst_start = 0.0
                 for k, st in enumerate(seq):
                     if k % 50 == 49:
                         ref.restore(c.snapshot())
                         a = np.array(ref.step_range(cast(st[0]), cast(st[1]), st[2],
                                                     cast(st[3]))[:2])
-                        out = c.step_range(*st)
-                        b = np.array(out[:2])
+                        b = np.array(c.step_range(*st)[:2])
                         err = float(np.max(np.abs(a - b) / np.maximum(1, abs(a))))
-                        if int(out[2]) & FLAGS["CLEARANCE"]:
-                            worst_clr = max(worst_clr, err)
+                        if k < 100:
+                            worst_start = max(worst_start, err)
                         else:
                             worst = max(worst, err)
                     else:
                         c.step_range(*st)
-                print(f"float one-step {which} {cc}: {worst:.2e}, layer acting {worst_clr:.2e}")
-                # where the clearance layer acts, q_ref = q_max - gain (clr - clearance_m)
-                # carries the float error of the floor's sigma and of the slope's variance
-                # (P from cancelling terms) times the barrier's gain (2 q_max / band, about
-                # 2 1/(m s)) and the table's slope in the rise (up to 5 m): measured up to
-                # 1.6e-4 (ping2), held to 10 TOL_FLOAT
-                assert worst_clr <= 10.0 * TOL_FLOAT, (which, cc, worst_clr)
+                print(f"float one-step {which} {cc}: {worst:.2e}, first second "
+                      f"{worst_start:.2e}")
+                # the first second: the covariance is still near P0 and the altitude floor
+                # acts on F P F^T, which comes out of cancelling terms of ~40 m^2 (mean and
+                # cosine state anticorrelated): float loses digits there (stop 16 measured
+                # 3.8e-4 at step 39 of the ping2 sequence; step 49: 1.6e-4 since the Kalman
+                # correction follows the actual ping interval)
+                assert worst_start <= 5.0 * TOL_FLOAT, (which, cc, worst_start)
                 # the echo's placement adds sinf/cosf of the beam angle and of each
                 # harmonic, and the Kalman gain: measured 7e-6 to 1.1e-5 (the same
                 # tolerance as bf_step)
