@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import needs_cc
 
+from bottomfollow.designer.cli import main
 from bottomfollow.designer.config import default_config
 from bottomfollow.designer.controller.flags import FLAGS
 from bottomfollow.designer.controller.reference import ReferenceController
@@ -81,15 +80,15 @@ def test_defaults_follow_their_rules() -> None:
     ("slope_max = 0.9", "safety.slope_max"),         # beyond what a pull-up outruns
     ("latency_margin_s = -0.5", "safety.latency_margin_s"),
 ])
-def test_bad_clearance_config_is_exit_2(line: str, field: str, tmp_path: Path) -> None:
+def test_bad_clearance_config_is_exit_2(line: str, field: str, tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
     cfg = tmp_path / "bad.toml"
     cfg.write_text(f"[safety]\n{line}\n")
-    out = subprocess.run([sys.executable, "-m", "bottomfollow", "design", str(cfg), "--out",
-                          str(tmp_path / "o")], capture_output=True, text=True, timeout=300,
-                         cwd=tmp_path)
-    assert out.returncode == 2, out.stderr
-    assert field in out.stderr and "Traceback" not in out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1
+    code = main(["design", str(cfg), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert field in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
 
 
