@@ -152,7 +152,7 @@ class Sensors:
     """The vehicle's sensors in one run: echo sounder, AHRS (``None``: the true
     pitch) and depth sensor. ``ahrs_available = False``: the vehicle has no attitude
     sensor; the regulator gets NaN for the pitch (``bf_step_range``: it uses its own
-    estimate), the baselines get no tilt compensation."""
+    estimate), ``simple`` gets no tilt compensation and ``pid``'s filter no tilt gating."""
 
     name: str = "ideal"
     echo: EchoSounder = field(default_factory=lambda: EchoSounder(vertical=True))

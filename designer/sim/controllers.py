@@ -15,6 +15,7 @@ from ..controller.params import controller_params
 from ..controller.reference import ReferenceController
 from ..design import Design, run_design
 from ..design.gains import design_gains
+from ..instruments import Sensors, from_config, resolve
 from ..model import build_model
 from .scenario import CONTROLLERS
 
@@ -50,13 +51,16 @@ def regulator_sources(design: Design) -> dict[str, str]:
 
 
 def make_controller(name: str, cfg: Config, design: Any = None, *,
-                    need_c: bool = True, pid_tuning: ctl.PIDTuning | None = None
-                    ) -> ControllerSetup:
+                    need_c: bool = True, pid_tuning: ctl.PIDTuning | None = None,
+                    sensor: Sensors | str | None = None) -> ControllerSetup:
     """Prepare controller ``name`` (``regulator``, ``simple`` or ``pid``).
 
     ``design`` (a :class:`designer.design.Design`) is required for
     ``regulator``; for the baselines only its gains are used (computed from
-    ``cfg`` if it is ``None``).
+    ``cfg`` if it is ``None``). ``sensor`` is the instrument the run flies
+    (``None``: the configuration's ``[sensor]``): ``pid`` takes its filter's noise
+    from it, and, unless ``pid_tuning`` is given, its preset's tuned gains
+    (:func:`..controller.baselines.tuned_pid`).
 
     Raises
     ------
@@ -72,7 +76,8 @@ def make_controller(name: str, cfg: Config, design: Any = None, *,
         return ControllerSetup(name, ctl.simple_param_vector(sp),
                                lambda: ctl.SimpleController(sp))
     if name == "pid":
-        pp = ctl.pid_params(cfg, pid_tuning)
+        flown = from_config(cfg) if sensor is None else resolve(sensor)
+        pp = ctl.pid_params(cfg, pid_tuning or ctl.tuned_pid(flown), flown)
         return ControllerSetup(name, ctl.pid_param_vector(pp), lambda: ctl.PIDController(pp))
     if design is None:
         design = run_design(cfg)

@@ -11,7 +11,7 @@ from ..controller.flags import c_defines
 from .sixdof import SD_FIELDS
 
 #: Version of the core's C interface (``sim_abi_version``): bump it when the layouts change.
-SIM_ABI = 11
+SIM_ABI = 12
 
 #: Columns of the log (one row per ``log_dt``, at control instants, after the
 #: controller's step). ``z_s_est`` is the seabed depth the controller believes
@@ -36,9 +36,9 @@ P_FIELDS = (
     # (m, fraction), dropout probability, no-return value, outlier probability and
     # size (m), side-lobe angle (rad) and cosine of its incidence limit); AHRS flag
     # (1: AHRS errors drawn), no-AHRS flag (1: the vehicle has none; the regulator
-    # gets NaN, the baselines no tilt compensation); 1: the regulator takes the raw
-    # range through bf_step_range (a body-fixed beam, and a design that assumes one),
-    # 0: bf_step (the plant's or the design's sensor is the ideal altimeter)
+    # gets NaN, simple no tilt compensation, pid's filter no tilt gating); 1: the
+    # regulator takes the raw range through bf_step_range (a body-fixed beam, and a
+    # design that assumes one), 0: bf_step (the plant's or the design's sensor is the ideal altimeter)
     "n_depth", "sn_vertical", "sn_mount", "sn_half", "sn_n_rays", "sn_rmin", "sn_rmax",
     "sn_c", "sn_delay", "sn_noise", "sn_noise_rel", "sn_drop", "sn_noret", "sn_out_p",
     "sn_out_m", "sn_sl", "sn_sl_cos", "sn_ahrs", "sn_no_ahrs", "reg_range",

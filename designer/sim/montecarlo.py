@@ -21,7 +21,7 @@ from .core import _mc_worker, build_core
 from .dask import _core_sha, _run_dask, check_dask_address
 from .metrics import _json_clean
 from .run import _resolve, run_warnings
-from .runspec import build_spec
+from .runspec import build_spec, flown_sensors
 from .scenario import SimOptions
 
 # ------------------------------------------------------------ Monte Carlo
@@ -145,7 +145,8 @@ def monte_carlo(cfg: Config, seabed: Seabed | str, runs: int = 100, seed: int = 
     o = dataclasses.replace(o, log_dt=None)
     sb = _resolve(seabed)
     t0 = time.perf_counter()
-    setup = make_controller(controller, cfg, design, need_c=True)
+    setup = make_controller(controller, cfg, design, need_c=True,
+                            sensor=flown_sensors(cfg, o))
     # with dask the workers compile the core themselves (they may be elsewhere)
     lib = str(build_core(setup.regulator_files)) if address is None else ""
     vehicles = perturbed_vehicles(cfg.vehicle, runs, seed, spread)

@@ -13,7 +13,7 @@ from .core import build_core, run_c
 from .layout import LOG_COLUMNS, P
 from .loop import run_python
 from .metrics import SimResult, finish_metrics
-from .runspec import RunSpec, build_spec
+from .runspec import RunSpec, build_spec, flown_sensors
 from .scenario import BACKENDS, Plant, SimOptions, SimulationError
 
 # ----------------------------------------------------------- front door
@@ -81,15 +81,17 @@ def simulate(cfg: Config, seabed: Seabed | str, controller: str = "regulator",
     sb = _resolve(seabed)
     t0 = time.perf_counter()
     warnings: list[str] = []
+    flown = flown_sensors(cfg, o)
     if setup is None and plant is Plant.SIXDOF:
-        setup = make_controller(controller, cfg, design, need_c=True)
+        setup = make_controller(controller, cfg, design, need_c=True, sensor=flown)
     if setup is None:
         try:
-            setup = make_controller(controller, cfg, design, need_c=backend != "python")
+            setup = make_controller(controller, cfg, design, need_c=backend != "python",
+                                    sensor=flown)
         except SimulationError as exc:
             if backend != "auto":
                 raise
-            setup = make_controller(controller, cfg, design, need_c=False)
+            setup = make_controller(controller, cfg, design, need_c=False, sensor=flown)
             warnings.append(f"C back end unavailable ({exc}); using the Python loop")
             backend = "python"
     elif setup.name != controller:

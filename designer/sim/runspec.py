@@ -75,6 +75,14 @@ class RunSpec:
     sensor: str = "ideal"
 
 
+def flown_sensors(cfg: Config, options: SimOptions) -> sns.Sensors:
+    """The sensors a run flies: ``options.sensor``, or the configuration's ``[sensor]``
+    (the instrument the design assumes) when it is ``None``; validated."""
+    if options.sensor is None:
+        return sns.from_config(cfg)
+    return sns.resolve(options.sensor)
+
+
 def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions,
                ctrl_params: np.ndarray) -> RunSpec:
     """Pack a run (validating the options)."""
@@ -110,7 +118,7 @@ def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions
             raise ConfigError("log_dt", f"must be > 0, got {o.log_dt!r}")
         log_every = max(1, int(round(o.log_dt / s.dt_control)))
     designed_for = sns.from_config(cfg)  # the instrument the controller is built for
-    sensors = designed_for if o.sensor is None else sns.resolve(o.sensor)
+    sensors = flown_sensors(cfg, o)
     sn = sns.pack(sensors, s.dt_control, s.dt_altimeter)
     if designed_for.echo.vertical:
         sn["reg_range"] = 0.0  # firmware built for an ideal altimeter calls bf_step

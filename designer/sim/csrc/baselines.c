@@ -53,50 +53,99 @@ int simple_step(simple_state_t *c, const double *p, double depth, double alt, in
 }
 
 /* --------------------------------------------------------------- pid */
+/* The altitude-over-ground Kalman filter of the pid baseline (ArduSub's
+   AP_AglKalmanFilter design, the depth sensor in place of the accelerometer):
+   x = [zs, v], seabed depth and its rate; Python twin PIDController. */
 void pid_init(pid_state_t *c, const double *p, double depth, double alt)
 {
-    c->zs = alt_valid(alt, p[D_altitude_max]) ? depth + alt : depth + p[D_h_d];
-    c->zf = depth;
+    int ok = alt_valid(alt, p[D_altitude_max]) && isfinite(depth);
+    double cs = isfinite(c->tilt) ? cos(c->tilt) : 1.0;
+    double d0 = isfinite(depth) ? depth : 0.0;
+    c->zs = ok ? d0 + alt * cs : d0 + p[D_h_d];
+    c->v = 0.0;
+    c->P[0] = p[D_kf_r];
+    c->P[1] = 0.0;
+    c->P[2] = p[D_kf_p_v0];
+    c->zf = d0;
     c->integ = 0.0;
-    c->e_prev = depth - (c->zs - p[D_h_d]);
+    c->e_prev = d0 - (c->zs - p[D_h_d]);
     c->de = 0.0;
-    c->glitches = 0;
     c->since = 0.0;
 }
 
-int pid_step(pid_state_t *c, const double *p, double depth, double alt, int fresh,
-                    double *u_out, double *q_out)
+/* the measurement update with the seabed depth y (m); returns flags */
+static int pid_fuse(pid_state_t *c, const double *p, double y)
 {
-    int flags = 0;
-    double dt = p[D_dt], e, b, th_max, unsat, th_c, qr, q;
-    c->since += dt;
-    if (fresh) {
-        if (alt_valid(alt, p[D_altitude_max])) {
-            double zs = depth + alt;
-            if (fabs(zs - c->zs) > p[D_gate] && c->glitches < 3) {
-                c->glitches += 1;
-                flags |= SIM_FLAG_ALT_OUTLIER;
-            } else {
-                double a = c->since / (p[D_tau_seabed] + c->since);
-                c->glitches = 0;
-                c->zs += a * (zs - c->zs);
-                c->since = 0.0;
-            }
-        } else {
-            flags |= SIM_FLAG_ALT_INVALID;
-        }
+    double P00 = c->P[0], P01 = c->P[1], P11 = c->P[2], r = p[D_kf_r];
+    double nu, s, k0, k1, om, n00, n01, n11;
+    if (c->since > p[D_kf_reset]) {
+        c->zs = y;
+        c->v = 0.0;
+        c->P[0] = r;
+        c->P[1] = 0.0;
+        c->P[2] = p[D_kf_p_v0];
+        c->since = 0.0;
+        return SIM_FLAG_REINIT;
     }
-    c->zf += dt / (p[D_tau_depth] + dt) * (depth - c->zf);
+    nu = y - c->zs;
+    s = P00 + r;
+    if (nu * nu > p[D_kf_gate] * p[D_kf_gate] * s) {
+        c->P[0] = fmin(2.0 * P00, p[D_kf_p_max]);
+        c->P[2] = fmin(2.0 * P11, p[D_kf_p_max]);
+        return SIM_FLAG_ALT_OUTLIER;
+    }
+    k0 = P00 / s;
+    k1 = P01 / s;
+    c->zs += k0 * nu;
+    c->v += k1 * nu;
+    om = 1.0 - k0;
+    n00 = om * om * P00 + k0 * k0 * r;
+    n01 = om * (P01 - k1 * P00) + k0 * k1 * r;
+    n11 = P11 - 2.0 * k1 * P01 + k1 * k1 * s;
+    c->P[0] = fmax(n00, 0.0);
+    c->P[1] = n01;
+    c->P[2] = fmax(n11, 0.0);
+    c->since = 0.0;
+    return 0;
+}
+
+int pid_step(pid_state_t *c, const double *p, double depth, double alt, int fresh,
+             double *u_out, double *q_out)
+{
+    int flags = 0, depth_ok = isfinite(depth);
+    double dt = p[D_dt], e, b, th_max, unsat, th_c, qr, q, ff, th;
+    double P00 = c->P[0], P01 = c->P[1], P11 = c->P[2];
+    c->since += 1.0;
+    c->zs += c->v * dt;
+    P00 = P00 + dt * (P01 + P01) + dt * dt * P11 + p[D_kf_q_z];
+    P01 = P01 + dt * P11;
+    P11 = P11 + p[D_kf_q_v];
+    c->P[0] = fmin(P00, p[D_kf_p_max]);
+    c->P[1] = P01;
+    c->P[2] = fmin(P11, p[D_kf_p_max]);
+    if (!depth_ok) flags |= SIM_FLAG_DEPTH_INVALID;
+    if (fresh) {
+        double cs = isfinite(c->tilt) ? cos(c->tilt) : 1.0;
+        if (alt_valid(alt, p[D_altitude_max]) && depth_ok && cs >= p[D_kf_cos_min])
+            flags |= pid_fuse(c, p, depth + alt * cs);
+        else
+            flags |= SIM_FLAG_ALT_INVALID;
+    }
+    if (c->since > p[D_kf_stale]) c->v *= p[D_kf_decay];
+    c->v = sat(c->v, p[D_kf_v_max]);
+    if (depth_ok) c->zf += dt / (p[D_tau_depth] + dt) * (depth - c->zf);
     e = c->zf - (c->zs - p[D_h_d]);
     b = dt / (p[D_tau_d] + dt);
     c->de += b * ((e - c->e_prev) / dt - c->de);
     c->e_prev = e;
     th_max = p[D_theta_max];
-    unsat = p[D_Kp] * e + c->integ + p[D_Kd] * c->de;
+    ff = p[D_K_ff] * atan(-c->v / p[D_V_d]);
+    unsat = p[D_Kp] * e + c->integ + p[D_Kd] * c->de + ff;
     if (!((unsat >= th_max && e > 0.0) || (unsat <= -th_max && e < 0.0)))
         c->integ = sat(c->integ + p[D_Ki] * e * dt, p[D_int_max]);
-    th_c = sat(p[D_Kp] * e + c->integ + p[D_Kd] * c->de, th_max);
-    qr = p[D_K_theta] * (th_c - c->theta);
+    th_c = sat(p[D_Kp] * e + c->integ + p[D_Kd] * c->de + ff, th_max);
+    th = isfinite(c->theta) ? c->theta : 0.0;
+    qr = p[D_K_theta] * (th_c - th);
     q = sat(qr, p[D_q_max]);
     if (q != qr) flags |= SIM_FLAG_Q_SATURATED;
     *u_out = sat(p[D_V_d], p[D_u_max]);

@@ -5,7 +5,12 @@
 #define SIM_BASELINES_H
 
 typedef struct { double eta[3], zs, q_prev; } simple_state_t;
-typedef struct { double theta, zs, zf, integ, e_prev, de, since; int glitches; } pid_state_t;
+/* pid: theta the AHRS pitch and tilt the beam's angle from the vertical (rad, NaN:
+   unknown), set by the caller before each step; zs, v, P the AGL filter (P00, P01,
+   P11); since: periods since a range was fused */
+typedef struct {
+    double theta, tilt, zs, v, P[3], zf, integ, e_prev, de, since;
+} pid_state_t;
 
 void simple_init(simple_state_t *c, const double *p, double depth, double alt);
 int simple_step(simple_state_t *c, const double *p, double depth, double alt, int fresh,

@@ -146,14 +146,18 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
         }
         cpid.theta = has_ahrs ? s[3] + pitch_add[k] : s[3];
         if (kind == 1 || kind == 2) {
-            /* the baselines get the tilt compensation firmware gives them (ArduSub):
+            /* simple gets the tilt compensation firmware gives it (ArduSub):
                range x max(0.707, cos(AHRS pitch + mount)) for a body-fixed beam */
             double alt_b = alt;
-            if (tilt) alt_b = alt * tilt_factor(cpid.theta + P[P_sn_mount]);
             if (kind == 1) {
+                if (tilt) alt_b = alt * tilt_factor(cpid.theta + P[P_sn_mount]);
                 if (k == 0) simple_init(&cs, cp, depth, alt_b);
                 flags = simple_step(&cs, cp, depth, alt_b, fresh, &u_ref, &q_ref);
             } else {
+                /* pid's AGL filter takes the raw range and the beam's tilt, gates and
+                   compensates it itself (NaN: no AHRS; 0: the vertical altimeter) */
+                cpid.tilt = tilt ? cpid.theta + P[P_sn_mount]
+                                 : (P[P_sn_vertical] != 0.0 ? 0.0 : (double)NAN);
                 if (k == 0) pid_init(&cpid, cp, depth, alt_b);
                 flags = pid_step(&cpid, cp, depth, alt_b, fresh, &u_ref, &q_ref);
             }
