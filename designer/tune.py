@@ -40,6 +40,10 @@ Rules (each is recorded in ``tune.json``):
   ``min_altitude_m`` (``altitude_min``) and none pitches beyond the pitch budget
   (``theta_max_deg``). Ranking: feasible first, then by the criterion, then by candidate
   order; candidates that could not be designed come last.
+* Baselines: ``pid`` is tuned on the same training cuts, seeds and runs
+  (:func:`.sim.pid_search.search_pid`, as many candidates as regulator designs were
+  flown: the same budget) and the held-out ``pid`` flies the gains found; ``simple`` is
+  the paper's (the chosen design's ``K`` and ``L1``).
 """
 
 from __future__ import annotations
@@ -77,6 +81,7 @@ from .sim.controllers import make_controller
 from .sim.core import _mc_worker, build_core
 from .sim.dask import _core_sha, _run_dask, check_dask_address
 from .sim.metrics import _json_clean
+from .sim.pid_search import search_pid
 from .sim.run import run_warnings
 from .sim.runspec import RunSpec, build_spec
 from .sim.scenario import Scenario, SimOptions
@@ -357,6 +362,9 @@ class TuneResult:
         The pitch budget applied (deg).
     warnings : list of str
         Warnings of the runs (seabed too short ...).
+    pid_search : dict
+        The ``pid`` gains search on the training cuts
+        (:meth:`..sim.pid_search.PidSearchResult.to_json`): the held-out ``pid`` flies them.
     """
 
     survey: str
@@ -379,6 +387,7 @@ class TuneResult:
     test_runs: dict[str, list[dict[str, Any]]]
     pitch_budget_deg: float
     warnings: list[str]
+    pid_search: dict[str, Any] = field(default_factory=dict)
 
 
 # ---------------------------------------------------------------------------
@@ -807,12 +816,19 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
         f"{chosen.half_width:.3g} m ({o.criterion.value} e_ss_inf {chosen.score:.3g} m, "
         f"{'feasible' if chosen.feasible else 'NOT feasible'})")
 
+    # pid tuned like the regulator: the same training cuts, seeds, runs and budget (one
+    # candidate per regulator design flown); simple stays the paper's
+    say(f"tuning pid on the training cuts ({len(jobs)} candidates) ...")
+    pid = search_pid(chosen_cfg, train, seeds_train, sensor, budget=max(len(jobs), 1),
+                     t_final=o.t_final, t_ss=t_ss, scenario=scenario, seed=o.seed)
+    say(f"tuned pid ({pid.runs} runs, {pid.wall_s:.1f} s)")
     # the chosen design, the baselines and, for comparison, the base design as it is
     flown: list[tuple[str, str, Config, dict[str, str] | None, np.ndarray]] = [
         ("regulator", "regulator", chosen_cfg, designed[chosen_i][0], np.zeros(0))]
     for ctrl in BASELINES:
-        flown.append((ctrl, ctrl, chosen_cfg, None, make_controller(ctrl, chosen_cfg,
-                                                                     None).params))
+        flown.append((ctrl, ctrl, chosen_cfg, None, make_controller(
+            ctrl, chosen_cfg, None, sensor=sensor,
+            pid_tuning=pid.tuning if ctrl == "pid" else None).params))
     if 0 in cfgs:
         flown.append((BASE_KEY, "regulator", cfgs[0], designed[0][0], np.zeros(0)))
     say(f"flying {len(flown) * len(test)} held-out runs ...")
@@ -840,4 +856,4 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
         seeds_train=seeds_train, seeds_test=seeds_test, spectrum=spectrum, band=band,
         candidates=ranked,
         chosen=chosen, chosen_config=chosen_cfg, test_runs=test_runs, pitch_budget_deg=budget,
-        warnings=warnings)
+        warnings=warnings, pid_search=pid.to_json())

@@ -372,6 +372,7 @@ def tune_json(r: TuneResult, command: str) -> dict[str, Any]:
             "wins": wins,
         },
         "verdicts": [{"ok": v.ok, "text": v.text} for v in _verdicts(r, wins)],
+        "pid_search": dict(r.pid_search),
         "warnings": list(r.warnings),
     }
     cleaned: dict[str, Any] = _json_clean(out)
@@ -448,8 +449,9 @@ def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
         "",
         f"Criterion: the {o.criterion.describe()} of e_ss_inf over the training cuts (a "
         f"diverged run counts as inf). Feasible: {j['criterion']['feasible']}. Ranking: "
-        f"{j['criterion']['ranking']}. The baselines `simple` and `pid` use the chosen "
-        "configuration's gains.",
+        f"{j['criterion']['ranking']}. The baseline `simple` uses the chosen "
+        "configuration's gains; `pid` the gains its search found on the same training cuts "
+        "with as many candidates as regulator designs were flown (`pid_search` in tune.json).",
         "",
         "## Survey and cuts",
         "",
