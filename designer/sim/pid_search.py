@@ -22,8 +22,8 @@ Rules:
   limit is at most :data:`QSAT_BUDGET` (without it the best candidates chatter
   bang-bang on the noise; the note of the old ideal-altimeter search says the same).
 * Objective: the mean over the runs of ``log(e_ss_rms)`` (m), so every seabed weighs
-  the same whatever its roughness. Ranking: feasible first, then by the objective,
-  then by candidate order.
+  the same whatever its roughness. Ranking: by the violation of the rules (0 when
+  feasible: :func:`judge`), then by the objective, then by candidate order.
 """
 
 from __future__ import annotations
@@ -145,16 +145,20 @@ def _from_unit(u: np.ndarray, base: ctl.PIDTuning) -> ctl.PIDTuning:
     return dataclasses.replace(base, **vals)
 
 
-def judge(metrics: Sequence[dict[str, Any]]) -> tuple[bool, float, float]:
-    """``(feasible, objective, mean q_sat)`` of one candidate's runs (module rules)."""
-    if not metrics:
-        return False, math.inf, math.nan
-    if any(m["diverged"] or not math.isfinite(m["e_ss_rms"]) for m in metrics):
-        return False, math.inf, math.nan
+def judge(metrics: Sequence[dict[str, Any]]) -> tuple[float, float, float]:
+    """``(violation, objective, mean q_sat)`` of one candidate's runs (module rules).
+
+    ``violation`` is 0 for a feasible candidate, else the runs closer to the seabed
+    than :data:`MIN_ALTITUDE_M` plus the excess of the mean ``q_sat`` over
+    :data:`QSAT_BUDGET` (``inf``: a run diverged or none was flown).
+    """
+    if not metrics or any(m["diverged"] or not math.isfinite(m["e_ss_rms"])
+                          for m in metrics):
+        return math.inf, math.inf, math.nan
     qsat = float(np.mean([m["q_saturated_fraction"] for m in metrics]))
     obj = float(np.mean([math.log(max(m["e_ss_rms"], 1e-6)) for m in metrics]))
-    ok = all(m["altitude_min"] >= MIN_ALTITUDE_M for m in metrics) and qsat <= QSAT_BUDGET
-    return ok, obj, qsat
+    low = sum(1 for m in metrics if not m["altitude_min"] >= MIN_ALTITUDE_M)
+    return float(low) + max(qsat - QSAT_BUDGET, 0.0), obj, qsat
 
 
 def search_pid(cfg: Config, seabeds: Sequence[Seabed], seeds: Sequence[int],
@@ -202,7 +206,7 @@ def search_pid(cfg: Config, seabeds: Sequence[Seabed], seeds: Sequence[int],
     base = start or ctl.PID_DEFAULTS
     rng = np.random.default_rng(seed)
     n_random = max(budget // 2 - 1, 0)
-    best: tuple[bool, float] | None = None
+    best: tuple[float, float] | None = None
     best_res: PidSearchResult | None = None
     x_best = _to_unit(base)
     for k in range(budget):
@@ -220,14 +224,14 @@ def search_pid(cfg: Config, seabeds: Sequence[Seabed], seeds: Sequence[int],
         for spec in specs:
             Mv, _ = run_c(dataclasses.replace(spec, ctrl_params=params), lib)
             ms.append(finish_metrics(Mv, spec, tol))
-        ok, obj, qsat = judge(ms)
-        if best is None or (not ok, obj) < (not best[0], best[1]):
-            best = (ok, obj)
+        bad, obj, qsat = judge(ms)
+        if best is None or (bad, obj) < best:
+            best = (bad, obj)
             x_best = u
-            best_res = PidSearchResult(tuning, ok, obj, [float(m["e_ss_rms"]) for m in ms],
-                                       qsat)
+            best_res = PidSearchResult(tuning, bad == 0.0, obj,
+                                       [float(m["e_ss_rms"]) for m in ms], qsat)
             say(f"  {sensor.name}: candidate {k}: objective {obj:.4f} (q_sat {qsat:.3f}, "
-                f"{'feasible' if ok else 'infeasible'})")
+                f"violation {bad:.3g})")
     if best_res is None:  # pragma: no cover - budget >= 1 flies at least one candidate
         raise RuntimeError("no candidate was flown")
     return dataclasses.replace(best_res, evaluations=budget, runs=budget * len(specs),
