@@ -55,6 +55,7 @@ def _one(case: tuple[str, bool, int]) -> tuple[str, dict[str, Any]]:
                                 t_final=T_FINAL, seed=0,
                                 progress=lambda m: print(m, file=sys.stderr, flush=True))
     out = res.to_json()
+    out["wall_s"] = res.wall_s
     out["seabeds"] = [sb.name for sb in seabeds]
     out["seeds"] = list(seeds)
     return key(preset, ahrs), out

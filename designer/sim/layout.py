@@ -38,7 +38,8 @@ P_FIELDS = (
     # (1: AHRS errors drawn), no-AHRS flag (1: the vehicle has none; the regulator
     # gets NaN, simple no tilt compensation, pid's filter no tilt gating); 1: the
     # regulator takes the raw range through bf_step_range (a body-fixed beam, and a
-    # design that assumes one), 0: bf_step (the plant's or the design's sensor is the ideal altimeter)
+    # design that assumes one), 0: bf_step (the plant's or the design's sensor is the
+    # ideal altimeter)
     "n_depth", "sn_vertical", "sn_mount", "sn_half", "sn_n_rays", "sn_rmin", "sn_rmax",
     "sn_c", "sn_delay", "sn_noise", "sn_noise_rel", "sn_drop", "sn_noret", "sn_out_p",
     "sn_out_m", "sn_sl", "sn_sl_cos", "sn_ahrs", "sn_no_ahrs", "reg_range",

@@ -103,11 +103,11 @@ class PidSearchResult:
     wall_s: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
-        """Plain data (the tuning's fields and the figures)."""
+        """Plain data (the tuning's fields and the figures; not the wall time, so that
+        the same inputs give the same data)."""
         return {"tuning": dataclasses.asdict(self.tuning), "feasible": self.feasible,
                 "objective": self.objective, "e_ss_rms": list(self.e_ss_rms),
-                "q_sat": self.q_sat, "evaluations": self.evaluations, "runs": self.runs,
-                "wall_s": self.wall_s}
+                "q_sat": self.q_sat, "evaluations": self.evaluations, "runs": self.runs}
 
 
 def training_seabeds(seeds: Sequence[int], length_m: float) -> list[tuple[Seabed, int]]:
