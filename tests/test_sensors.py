@@ -380,8 +380,9 @@ def test_rms_metrics_by_hand() -> None:
 
 
 def test_baselines_get_tilt_compensation() -> None:
-    """simple and pid receive range x max(0.707, cos(pitch + mount)) from a body-fixed
-    beam with an AHRS (ArduSub's rule); the ideal altimeter and the regulator do not."""
+    """simple receives range x max(0.707, cos(pitch + mount)) from a body-fixed beam with
+    an AHRS (ArduSub's rule); the ideal altimeter and the regulator do not (pid's filter
+    does its own: tests/test_pid_agl.py)."""
     from bottomfollow.designer.sim.loop import tilt_factor
 
     assert tilt_factor(0.0) == 1.0

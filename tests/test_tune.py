@@ -133,6 +133,9 @@ def test_tune_json_keys(tuned: Path) -> None:
                                                          95.0))
     runs = j["held_out"]["runs"]
     assert set(runs) == {"regulator", "simple", "pid", "base"}
+    ps = j["pid_search"]  # pid tuned with the regulator's budget on the same training cuts
+    assert ps["evaluations"] == len(j["candidates"]) and ps["runs"] == 3 * ps["evaluations"]
+    assert len(ps["e_ss_rms"]) == 3
     assert all(len(v) == 3 for v in runs.values())
     if j["chosen"]["label"] == "base":  # the same design on the same cuts and seeds
         assert runs["base"] == runs["regulator"]
