@@ -291,13 +291,16 @@ PID_DEFAULTS = PIDTuning()
 PID_TUNING_NOTE = (
     "Gains per sensor preset, with and without an AHRS (designer/controller/pid_gains.py), "
     "found by one search with one objective and budget for every preset "
-    "(designer/sim/pid_search.py; regenerate with `python -m benchmarks.tune_baselines "
-    "--write`): training seabeds are random Monterey cuts drawn with the tuning seeds "
-    "(benchmarks/seeds.py TUNING_SEEDS) and synthetic families drawn with them (sand "
-    "waves, boulders, ramps, steps, seamounts), flown with the disturbed scenario and the "
-    "preset's instrument; objective the mean over the runs of log(e_ss_rms) plus a "
-    "penalty on the fraction of time q_ref is at its limit beyond the regulator's budget "
-    "and on contact. Report seeds are never flown by the search."
+    "(designer/sim/pid_search.py, 40 candidates of 9 gains: the start, 19 uniform draws, "
+    "20 draws around the incumbent; regenerate with `python -m benchmarks.tune_baselines "
+    "--write`). Training: per tuning seed (benchmarks/seeds.py TUNING_SEEDS) a random "
+    "Monterey cut and a synthetic family member (sand waves, boulders, ramps, steps, "
+    "seamounts in turn), 300 s runs on real_seabed.toml with the disturbed scenario and "
+    "the preset's instrument, the seed as noise seed. Feasible: no contact (altitude >= "
+    "1 m), no divergence, q_ref at its limit at most 5 % of the window on average; "
+    "ranked by the rules' violation, then by the mean log e_ss_rms. Report seeds are "
+    "never flown by the search. `bottomfollow tune` runs the same search on the survey's "
+    "training cuts."
 )
 
 #: Order of the ``pid`` controller's parameter vector (C core and Python).
