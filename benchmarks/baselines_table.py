@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -34,13 +35,14 @@ CASES = (("real_seabed", "family:flat"), ("real_seabed", "bering"),
 CONTROLLERS = ("regulator", "simple", "pid")
 
 
-def run(t_final: float = 1000.0) -> list[dict[str, Any]]:
+def run(t_final: float = 1000.0, controllers: tuple[str, ...] = CONTROLLERS
+        ) -> list[dict[str, Any]]:
     """Every (case, controller, seed) run; a row each."""
     rows: list[dict[str, Any]] = []
     for cfg_name, seabed in CASES:
         cfg = with_sensor(load_config(cfg_name), DEFAULT_SENSOR)
-        design = run_design(cfg)
-        for ctrl in CONTROLLERS:
+        design = run_design(cfg) if "regulator" in controllers else None
+        for ctrl in controllers:
             for seed in REPORT_SEEDS:
                 opts = SimOptions(t_final=t_final, log_dt=None, sensor=None, seed=seed,
                                   scenario=Scenario.from_config(cfg))
@@ -58,11 +60,12 @@ def run(t_final: float = 1000.0) -> list[dict[str, Any]]:
 
 def table(rows: list[dict[str, Any]]) -> str:
     """The markdown table: mean (min-max) over the seeds."""
-    head = "| seabed | " + " | ".join(f"{c} e_ss_rms (m) | {c} q_sat" for c in CONTROLLERS)
-    out = [head + " |", "|---" * (1 + 2 * len(CONTROLLERS)) + "|"]
+    ctrls = [c for c in CONTROLLERS if any(r["controller"] == c for r in rows)]
+    head = "| seabed | " + " | ".join(f"{c} e_ss_rms (m) | {c} q_sat" for c in ctrls)
+    out = [head + " |", "|---" * (1 + 2 * len(ctrls)) + "|"]
     for _cfg, seabed in CASES:
         cells = [seabed]
-        for ctrl in CONTROLLERS:
+        for ctrl in ctrls:
             sel = [r for r in rows if r["seabed"] == seabed and r["controller"] == ctrl]
             for key, fmt in (("e_ss_rms", ".3f"), ("q_sat", ".3f")):
                 v = np.array([r[key] for r in sel], dtype=float)
@@ -76,8 +79,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.baselines_table",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--t-final", type=float, default=1000.0, help="run length (s)")
+    ap.add_argument("--controllers", default=",".join(CONTROLLERS),
+                    help="comma-separated controllers (default: all)")
     a = ap.parse_args(argv)
-    rows = run(a.t_final)
+    ctrls = tuple(c for c in a.controllers.split(",") if c)
+    if not ctrls or any(c not in CONTROLLERS for c in ctrls):
+        print(f"error: --controllers: choose among {', '.join(CONTROLLERS)}", file=sys.stderr)
+        return 2
+    rows = run(a.t_final, ctrls)
     md = table(rows)
     print(md)
     RESULTS.mkdir(exist_ok=True)

@@ -81,9 +81,10 @@ def table_text(results: dict[str, dict[str, Any]], budget: int) -> str:
     ]
     for k in sorted(results):
         t = results[k]["tuning"]
-        fields = ", ".join(f"{name!r}: {float(v)!r}" for name, v in t.items()
-                           if name in pid_search.SPACE)
-        lines.append(f"    {k!r}: {{{fields}}},")
+        lines.append(f'    "{k}": {{')
+        lines += [f'        "{name}": {float(v)!r},' for name, v in t.items()
+                  if name in pid_search.SPACE]
+        lines.append("    },")
     lines += ["}", ""]
     return "\n".join(lines)
 
