@@ -137,6 +137,17 @@ def test_bad_range_keeps_outputs_finite(bad: float) -> None:
     assert math.isfinite(c.zs) and all(math.isfinite(v) for v in c.P)
 
 
+def test_no_echo_at_the_maximum_range_is_not_fused() -> None:
+    """The Imagenex 852 reports its range scale when it hears nothing: not a seabed."""
+    c = _pid(PRESETS["imagenex852"])
+    _converge(c, 40.0, 5.0, pings=20)
+    zs, r_max = c.zs, PRESETS["imagenex852"].echo.max_range_m
+    for _ in range(int(round(2 * B.AGL_RESET_S / CFG.sampling.dt_control))):
+        *_, flags = c.step(40.0, r_max, 1)
+        assert flags & FLAGS["ALT_INVALID"]
+    assert abs(c.zs - zs) < 1.0
+
+
 def test_bad_depth_pitch_and_tilt_keep_outputs_finite() -> None:
     c = _pid()
     _converge(c, 40.0, 5.0, pings=20)

@@ -308,7 +308,7 @@ PID_FIELDS = (
     "V_d", "h_d", "dt", "tau_depth", "Kp", "Ki", "Kd", "tau_d", "K_ff", "K_theta",
     "theta_max", "q_max", "u_max", "altitude_max", "int_max",
     "kf_q_z", "kf_q_v", "kf_r", "kf_gate", "kf_cos_min", "kf_reset", "kf_p_max",
-    "kf_p_v0", "kf_v_max", "kf_stale", "kf_decay",
+    "kf_p_v0", "kf_v_max", "kf_stale", "kf_decay", "kf_range_max",
 )
 
 
@@ -361,6 +361,10 @@ def pid_params(cfg: Config, tuning: PIDTuning | None = None,
         "kf_stale": float(AGL_STALE_PINGS * ping_steps(
             sensors or PRESETS["ideal"], cfg.sampling.dt_altimeter, dt)),
         "kf_decay": math.exp(-dt / AGL_DECAY_TAU_S),
+        # a reading at the instrument's maximum range is no echo (the Imagenex 852
+        # reports its range scale), as ArduPilot's rangefinder status OutOfRangeHigh
+        "kf_range_max": (math.inf if sensors is None or sensors.echo.vertical
+                         else float(sensors.echo.max_range_m)),
         # after a reset: the rate unknown to one seabed slope of 45 deg (std V_d)
         "kf_p_v0": V_d * V_d,
         # the seabed rate a 45-degree envelope can follow at most
@@ -386,7 +390,8 @@ class PIDController:
 
         predict:  z_s += v dt;  P = F P F' + diag(q_z, q_v),  F = [[1, dt], [0, 1]]
                   (P00, P11 capped at p_max)
-        on a fresh, valid range r (finite, in (0, altitude_max]) and a finite depth:
+        on a fresh, valid range r (finite, in (0, altitude_max], below the instrument's
+        maximum range: a reading at it is no echo) and a finite depth:
             tilt = AHRS pitch + mount (NaN: no AHRS, r used as it is; 0: the vertical
             altimeter); cos(tilt) < cos_min: not used (ALT_INVALID), as ArduSub;
             y = depth + r cos(tilt)
@@ -498,7 +503,7 @@ class PIDController:
         if fresh:
             c = math.cos(self.tilt) if math.isfinite(self.tilt) else 1.0
             if altitude_valid(altitude, p["altitude_max"]) and depth_ok \
-                    and c >= p["kf_cos_min"]:
+                    and altitude < p["kf_range_max"] and c >= p["kf_cos_min"]:
                 flags |= self._fuse(depth + altitude * c)
             else:
                 flags |= FLAG_DROPOUT

@@ -126,7 +126,8 @@ int pid_step(pid_state_t *c, const double *p, double depth, double alt, int fres
     if (!depth_ok) flags |= SIM_FLAG_DEPTH_INVALID;
     if (fresh) {
         double cs = isfinite(c->tilt) ? cos(c->tilt) : 1.0;
-        if (alt_valid(alt, p[D_altitude_max]) && depth_ok && cs >= p[D_kf_cos_min])
+        if (alt_valid(alt, p[D_altitude_max]) && depth_ok && alt < p[D_kf_range_max]
+            && cs >= p[D_kf_cos_min])
             flags |= pid_fuse(c, p, depth + alt * cs);
         else
             flags |= SIM_FLAG_ALT_INVALID;
