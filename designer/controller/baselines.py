@@ -212,10 +212,6 @@ def _envelope(q: float, th: float, th_max: float, k_env: float) -> tuple[float, 
 
 # --------------------------------------------------------------------- pid
 
-#: Measurement noise floor of the altitude-over-ground filter (m): the configuration's
-#: ``range_observer.sigma_min_m`` is used, the regulator's stated figure for the same
-#: instrument (the seabed's curvature over the footprint), so both read one number.
-
 #: ArduSub's AGL filter constants (``AP_AglKalmanFilter``, ArduPilot PR 32389, as
 #: configured in ``ArduSub/sensors.cpp``): innovation gate 5 sigma (``rng_innov_gate``
 #: 500 %), tilt gate ``cos(tilt) >= 0.71`` (``cos_tilt_min``), a hard reset after 5 s
