@@ -145,7 +145,7 @@ def test_scheduler_without_workers(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_dask_not_installed(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "distributed", None)  # import -> ImportError
-    with pytest.raises(S.SimulationError, match=r"pip install 'dask\[distributed\]'"):
+    with pytest.raises(S.SimulationError, match=r"pip install 'bottomfollow\[dask\]'"):
         S.monte_carlo(CFG, "sinusoid", runs=1, controller="simple",
                       options=S.SimOptions(t_final=20.0), dask="tcp://127.0.0.1:8786")
 

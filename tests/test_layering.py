@@ -21,7 +21,8 @@ FOLDERS = {"bottomfollow": ROOT / "bottomfollow", "bottomfollow.designer": ROOT 
 LAYERS = [
     ["bottomfollow", "bottomfollow.examples"],
     ["bottomfollow.codegen"],
-    ["bottomfollow.designer.config", "bottomfollow.designer.instruments"],
+    ["bottomfollow.designer.config", "bottomfollow.designer.instruments",
+     "bottomfollow.designer.outdir", "bottomfollow.designer.strictjson"],
     ["bottomfollow.designer.model"],
     ["bottomfollow.designer.regulator"],
     ["bottomfollow.designer.design", "bottomfollow.designer.seabed"],

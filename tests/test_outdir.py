@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from bottomfollow.designer.cli import output
+from bottomfollow.designer import outdir as output
 
 MANIFEST = output.MANIFEST
 OutputDirError = output.OutputDirError
@@ -246,7 +246,7 @@ def test_out_dot(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, umask022: None
     os.chmod(tmp_path, 0o711)
     (tmp_path / "main.c").write_text("user's main\n")
     before = snapshot(tmp_path)
-    with pytest.raises(OutputDirError, match=r"^\.: "):
+    with pytest.raises(OutputDirError, match=r"^--out \.: "):
         write(".", FILES, command="design")
     with pytest.raises(OutputDirError):
         check(".")

@@ -17,6 +17,7 @@ import pytest
 from conftest import needs_cc
 
 from bottomfollow.designer import sim as S
+from bottomfollow.designer import strictjson
 from bottomfollow.designer.cli import sim as cli_sim
 from bottomfollow.designer.config import ConfigError, default_config
 from bottomfollow.designer.controller.baselines import (
@@ -26,7 +27,7 @@ from bottomfollow.designer.controller.baselines import (
     simple_params,
 )
 from bottomfollow.designer.seabed import SeabedError
-from bottomfollow.designer.sim import core, metrics, plants, runspec
+from bottomfollow.designer.sim import core, plants, runspec
 
 CFG = default_config()
 HAVE_REGULATOR = all(importlib.util.find_spec(m) is not None for m in (
@@ -126,7 +127,7 @@ def test_diverged_metrics_are_not_finite(ramp: Any) -> None:
     Mv[S.M["diverged"]] = 1.0
     m = S.finish_metrics(Mv, spec, 2.5)
     assert math.isnan(m["e_ss_inf"]) and m["converged"] is False
-    assert metrics._json_clean(m)["e_ss_inf"] is None  # strict JSON
+    assert strictjson.clean(m)["e_ss_inf"] is None  # strict JSON
 
 
 # --------------------------------------------------------- C vs Python

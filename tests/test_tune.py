@@ -20,8 +20,8 @@ from conftest import HAVE_CC
 
 from bottomfollow.designer import tune as tune_mod
 from bottomfollow.designer.cli import main
-from bottomfollow.designer.cli.output import MANIFEST
 from bottomfollow.designer.config import ConfigError, load_config, shipped_examples
+from bottomfollow.designer.outdir import MANIFEST
 from bottomfollow.designer.report.tune import beats, count_wins, verdict_wins_both
 from bottomfollow.designer.tune import Criterion, TuneOptions, config_toml
 
@@ -111,8 +111,20 @@ def test_config_loads_with_the_chosen_design(tuned: Path, survey: Path) -> None:
     assert cfg.sensor.preset == "imagenex852"  # designed for the instrument it flew with
 
 
+def _strict(text: str) -> Any:
+    """``json.loads`` that rejects NaN and Infinity, as strict parsers do."""
+
+    def bad(name: str) -> Any:
+        raise ValueError(f"not JSON: {name}")
+
+    return json.loads(text, parse_constant=bad)
+
+
 def test_tune_json_keys(tuned: Path) -> None:
-    j = json.loads((tuned / "tune.json").read_text())
+    j = _strict((tuned / "tune.json").read_text())
+    _strict((tuned / MANIFEST).read_text())
+    assert j["chosen"]["feasible"] is True and j["chosen"]["held_out_clear"] is True
+    assert j["verdicts"][0]["text"].startswith("the tuned regulator")  # clearance first
     for key in ("survey", "command", "base_config", "options", "criterion", "cuts",
                 "spectrum", "candidates", "chosen", "held_out", "verdicts"):
         assert key in j, key
@@ -184,6 +196,56 @@ def test_refuses_a_user_folder_before_any_work(survey: Path, tmp_path: Path,
     assert "mine" in err
     assert sorted(p.name for p in user.iterdir()) == ["notes.txt"]
     assert (user / "notes.txt").read_text() == "mine\n"
+
+
+# --- safety (issue 23, item 3) ---------------------------------------------------------
+
+#: Fewer candidates than FAST: the base and c1 with and without the tracker.
+SMALL = [*FAST[:-2], "--observer-scales", "1"]
+
+
+def test_no_safe_candidate_exits_1_and_writes_nothing(survey: Path, tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "T"
+    assert _run(str(survey), "--out", str(out), *SMALL, "--min-altitude", "50", "-v") == 1
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.startswith("error: ")]
+    assert len(lines) == 1 and lines[0].startswith("error: no safe design: ") and \
+        "50 m of clearance" in lines[0], err
+    assert "  base (N = 1, T_x = 100 m" in err and "  c1-exo: p95 e_ss_inf" in err  # -v
+    assert not out.exists()
+
+
+def test_held_out_contact_is_not_a_success(survey: Path, tmp_path: Path,
+                                           monkeypatch: pytest.MonkeyPatch,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """The chosen design hits the seabed on a held-out cut (the flown altitude of one cut
+    replaced by the Monterey run's -4.53 m): the console leads with it, exit 1, the report
+    is written, no config.toml."""
+    from bottomfollow.designer.tune import stages
+
+    real = stages.fly_held_out
+
+    def one_contact(*args: Any, **kw: Any) -> dict[str, list[dict[str, Any]]]:
+        runs = real(*args, **kw)
+        runs["regulator"][1] = {**runs["regulator"][1], "altitude_min": -4.53,
+                                "contact": True}
+        return runs
+
+    monkeypatch.setattr(stages, "fly_held_out", one_contact)
+    out = tmp_path / "T"
+    assert _run(str(survey), "--out", str(out), *SMALL) == 1
+    cap = capsys.readouterr()
+    assert cap.out.splitlines()[0].startswith(f"bottomfollow tune '{survey}': NOT SAFE: "), \
+        cap.out
+    assert "lowest altitude -4.53 m" in cap.out.splitlines()[0]
+    assert [ln for ln in cap.err.splitlines() if ln.startswith("error: ")] == [
+        f"error: no safe design: {cap.out.split('chosen design ')[1].split()[0]}, the best on "
+        "the training cuts, came below 1 m of altitude on 1 of 3 held-out cuts"]
+    assert not (out / "config.toml").exists() and (out / "report.md").is_file()
+    j = _strict((out / "tune.json").read_text())
+    assert j["chosen"]["held_out_clear"] is False
+    assert not j["verdicts"][0]["ok"] and j["held_out"]["contact"]["regulator"] == 1
 
 
 # --- bad input -------------------------------------------------------------------------

@@ -21,10 +21,10 @@ from typing import Any
 
 from ..bound import BoundOptions, BoundResult, bound
 from ..config import Config, ConfigError, load_config
+from ..outdir import check_output_dir, write_output_dir
 from ..seabed import resolve_seabed
 from ..sim import SimOptions, SimResult, sensors, simulate
-from ..sim.metrics import _json_clean
-from .output import check_output_dir, write_output_dir
+from ..strictjson import clean
 from .sim import SEABED_HELP, with_sensor
 
 
@@ -102,7 +102,7 @@ def bound_json(cfg: Config, seabed_name: str, res: BoundResult, preview: str | N
     out.update({"preview": preview or "full,sensor", "preview_m": res.preview_m,
                 "config": cfg.name, "seabed": seabed_name, "wall_s": round(res.wall_s, 3),
                 "workers": res.workers})
-    cleaned: dict[str, Any] = _json_clean(out)
+    cleaned: dict[str, Any] = clean(out)
     return cleaned
 
 
@@ -124,12 +124,13 @@ def cmd_bound(args: argparse.Namespace) -> int:
                      preview_m=dist, workers=args.workers)
     o.validate(seabed, cfg.mission.V_d)
     if args.out is not None:
-        check_output_dir(args.out, force=args.force, names=["bound.json", "bound.png"])
+        check_output_dir(args.out, force=args.force, names=["bound.json", "bound.png"],
+                         command="bound")
     res = bound(cfg, seabed, o)
     out = bound_json(cfg, seabed.name, res, args.preview)
     if args.out is not None:
         reg = _regulator(cfg, seabed, o)
-        out["regulator"] = _json_clean({k: reg.metrics[k] for k in (
+        out["regulator"] = clean({k: reg.metrics[k] for k in (
             "e_ss_rms", "e_ss_inf", "altitude_min", "theta_max_deg", "converged")})
         files: dict[str, str | bytes] = {
             "bound.json": json.dumps(out, indent=2, allow_nan=False) + "\n",

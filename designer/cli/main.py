@@ -9,19 +9,21 @@ half-written.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 from bottomfollow import __version__
 
-from ..config import CollocationMethod, Config, ConfigError, load_config
-from .output import OutputDirError, check_output_dir, write_output_dir
+from ..config import CollocationMethod, Config, ConfigError, load_config, shipped_examples
+from ..outdir import OutputDirError
+from .outputs import check_out, input_files, write_out
 from .progress import progress_lines
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+#: The files ``design`` writes (besides the manifest).
+DESIGN_FILES = ("design.json", "bf_controller.h", "bf_controller.c", "CMakeLists.txt")
 
 
 class UsageError(Exception):
@@ -44,44 +46,57 @@ def design_files(cfg: Config, progress: Callable[[str], None] | None) -> tuple[d
             "'paper' (eq. 15 basis) is for comparison in the Python API; "
             "code generation needs 'orbit' or 'chebyshev'",
         )
+    from .. import strictjson
+
     design = run_design(cfg, progress)
     files = dict(render_controller(design))
-    files["design.json"] = json.dumps(design.to_json(), indent=2, sort_keys=False) + "\n"
+    files["design.json"] = strictjson.dumps(design.to_json(), indent=2, sort_keys=False) + "\n"
     return files, design
+
+
+def _stable(x: float) -> str:
+    return "stable" if x < 0.0 else "NOT stable"
 
 
 def cmd_design(args: argparse.Namespace) -> int:
     """``bottomfollow design [CONFIG] [--out DIR]``."""
     cfg = load_config(args.config)
-    check_output_dir(args.out, force=args.force)
+    inputs = input_files(args.config)
+    check_out(args, "design", DESIGN_FILES, inputs)
     say = progress_lines(args.verbose)
     files, design = design_files(cfg, say)
-    write_output_dir(args.out, files, command="design", force=args.force)
+    if not args.allow_unstable:
+        design.require_stable()  # exit 1, nothing written
+    out = write_out(args, files, "design", inputs)
     j = design.to_json()
     reg, st = j["regulator"], j["stability"]
+    v = st["verdict"]
+    ap = cfg.autopilot
+    margin = "n/a" if v["margin"] is None else f"{v['margin']:.3g}x"
     print(f"bottomfollow design '{cfg.name}': N = {cfg.exo.N}, T_x = {cfg.exo.T_x:g} m, "
           f"gains {j['gains']['source']}")
+    print(f"  stability: {'stable' if v['stable'] else 'NOT STABLE (--allow-unstable)'}; "
+          f"autopilot bandwidth lambda_u = {ap.lambda_u:g}, lambda_q = {ap.lambda_q:g} 1/s, "
+          f"critical {st['lambda_critical']:.4g} 1/s, margin {margin}"
+          + "".join(f"; {r}" for r in v["reasons"]))
     print(f"  K = {[round(k, 4) for k in j['gains']['K']]}")
     print(f"  max Re eig(A_K) = {max(e[0] for e in j['eig_A_K']):.4g}, "
           f"max Re eig(A_L) = {max(e[0] for e in j['eig_A_L']):.4g}")
     print(f"  regulator: {reg['method']}, {reg['n_points']} points, residual at collocation "
           f"{reg['residual_collocation']:.2e}, off-grid {reg['residual_test']:.2e} "
           f"({reg['solver']})")
-    print(f"  autopilot bandwidth: critical {st['lambda_critical']:.4g} 1/s; small-gain "
-          f"lambda* {st['lambda_star_integral']:.4g} (integral), {st['lambda_star_bound']:.4g} "
-          "(bound)")
+    print(f"  small-gain lambda* {st['lambda_star_integral']:.4g} (integral), "
+          f"{st['lambda_star_bound']:.4g} (bound) 1/s")
     el = st["echo_loop"]
     ar = el["altitude_as_range"]
-
-    def _v(x: float) -> str:
-        return "stable" if x < 0.0 else "NOT stable"
-
     print(f"  echo-sounder loop ({cfg.sensor.preset}), linearised over the envelope: "
-          f"bf_step_range without AHRS {_v(el['range_no_ahrs']['max_re'])} (max Re "
+          f"bf_step_range with AHRS {_stable(el['range_ahrs']['max_re'])} (max Re "
+          f"{el['range_ahrs']['max_re']:.3g} 1/s), without AHRS "
+          f"{_stable(el['range_no_ahrs']['max_re'])} (max Re "
           f"{el['range_no_ahrs']['max_re']:.3g} 1/s); the raw range taken as altitude "
-          f"{_v(ar['max_re'])} (max Re {ar['max_re']:.3g} 1/s at pitch "
+          f"(bf_step) {_stable(ar['max_re'])} (max Re {ar['max_re']:.3g} 1/s at pitch "
           f"{ar['at_pitch_deg']:.0f} deg, slope {ar['at_slope']:.2f})")
-    print(f"  total {j['timing_s']['total']:.2f} s; wrote {Path(args.out)}/ "
+    print(f"  total {j['timing_s']['total']:.2f} s; wrote {out}/ "
           f"({', '.join(sorted(files))})")
     return EXIT_OK
 
@@ -102,10 +117,14 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("design", help="full design: regulator table, gains, stability, C code",
                        description="Full design. With no CONFIG, the paper's configuration "
                        "(Tables 1 and 2, N = 1, T_x = 100 m).")
-    d.add_argument("config", nargs="?", default=None, help="configuration TOML file")
+    d.add_argument("config", nargs="?", default=None, help="configuration TOML file, or the "
+                   "name of a shipped example: " + ", ".join(shipped_examples())
+                   + " (default: the paper's)")
     d.add_argument("--out", default="build/design", help="output folder (default build/design)")
     d.add_argument("--force", action="store_true", help="write into a folder that holds files "
                    "bottomfollow did not write (same-named files are overwritten)")
+    d.add_argument("--allow-unstable", action="store_true", help="write a design that its "
+                   "own analysis shows unstable (otherwise refused, exit 1)")
     d.add_argument("-v", "--verbose", action="store_true", help="every progress message on "
                    "stderr (default: on a terminal; otherwise one line per stage)")
     d.set_defaults(func=cmd_design)
@@ -120,8 +139,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         # what the parser's --version prints, without importing the subcommands
         print(f"bottomfollow {__version__}")
         return EXIT_OK
+    from ..design.stability import UnstableDesignError
     from ..regulator import RegulatorError
     from ..seabed import SeabedError
+    from ..tune import TuneError
 
     try:
         args = build_parser().parse_args(argv)
@@ -132,7 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, SeabedError, OutputDirError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except RegulatorError as exc:
+    except (RegulatorError, UnstableDesignError, TuneError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:

@@ -2,19 +2,21 @@
 
 :func:`register` adds the subcommand to the lead's parser (:mod:`designer.cli`);
 the handler writes ``report.md``, ``tables.json`` and four PNG figures into
-``DIR`` atomically (:func:`designer.cli.write_atomic_dir`) and returns 0.
+``DIR`` atomically (:func:`bottomfollow.designer.outdir.write_output_dir`) and returns 0.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 from typing import Any
 
 from ..config import ConfigError
-from .output import check_output_dir, write_output_dir
-from .progress import progress_lines
+from .outputs import check_out, write_out
+from .progress import progress_lines, show_bars
+
+#: Files ``paper`` writes whose names are known before the work (and its figures).
+PAPER_FILES = ("report.md", "tables.json")
 
 
 def register(subparsers: Any) -> None:
@@ -40,12 +42,12 @@ def cmd_paper(args: argparse.Namespace) -> int:
     runs = int(args.runs)
     if runs < 1:
         raise ConfigError("--runs", f"must be an integer >= 1, got {runs}")
-    check_output_dir(args.out, force=args.force)
+    check_out(args, "paper", PAPER_FILES, [])
     say = progress_lines(bool(getattr(args, "verbose", False)))
     t0 = time.perf_counter()
-    files = paper_files(runs=runs, seed=int(args.seed), progress=say)
-    out = Path(args.out)
-    write_output_dir(out, files, command="paper", force=args.force)
+    files = paper_files(runs=runs, seed=int(args.seed), progress=say,
+                        bars=show_bars(bool(getattr(args, "verbose", False))))
+    out = write_out(args, files, "paper", [])
     print(f"bottomfollow paper: wrote {out}/ ({', '.join(sorted(files))}) in "
           f"{time.perf_counter() - t0:.1f} s")
     return 0

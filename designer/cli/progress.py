@@ -1,4 +1,4 @@
-"""Progress messages of the long commands (``design``, ``paper``) on stderr."""
+"""Progress messages of the long commands (``design``, ``paper``, ``tune``) on stderr."""
 
 from __future__ import annotations
 
@@ -7,12 +7,26 @@ from collections.abc import Callable
 
 
 def progress_lines(verbose: bool) -> Callable[[str], None]:
-    """Progress on stderr: every message on a terminal or with ``-v``; otherwise one line
-    per stage (the messages that end a stage; those that open one end with ``...``)."""
-    every = verbose or sys.stderr.isatty()
+    """Progress on stderr.
+
+    A message that opens a stage ends with ``...``; one about a single item of a stage (a
+    candidate of ``tune``) starts with two spaces. With ``-v`` every message is shown; on a
+    terminal every message but the per-item ones (a progress bar shows those,
+    :func:`show_bars`); otherwise one line per stage (the messages that end a stage).
+    """
+    tty = sys.stderr.isatty()
 
     def say(msg: str) -> None:
-        if every or not msg.endswith("..."):
+        if msg.startswith("  "):
+            show = verbose
+        else:
+            show = verbose or tty or not msg.endswith("...")
+        if show:
             print(msg, file=sys.stderr, flush=True)
 
     return say
+
+
+def show_bars(verbose: bool) -> bool:
+    """A progress bar per stage: on a terminal, unless ``-v`` prints a line per item."""
+    return sys.stderr.isatty() and not verbose

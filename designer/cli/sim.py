@@ -18,7 +18,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from ..config import DEFAULT_SENSOR, Config, ConfigError, load_config
+from ..config import DEFAULT_SENSOR, Config, ConfigError, load_config, shipped_examples
 from ..seabed import Seabed, resolve_seabed
 from ..sim import (
     BACKENDS,
@@ -44,8 +44,10 @@ SEABED_HELP = ("'sinusoid' (the paper's 48 + 5 sin(0.2 x + pi/4)), 'portsmouth',
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("config", nargs="?", default=None, help="configuration TOML file "
-                   "(default: the paper's, Tables 1 and 2, T_x = 100 m)")
+    p.add_argument("config", nargs="?", default=None, help="configuration TOML file, or the "
+                   "name of a shipped example: " + ", ".join(shipped_examples())
+                   + " (default: the paper's, Tables 1 and 2, T_x = 100 m; the sinusoid "
+                   "wants paper_sinusoid)")
     p.add_argument("--seabed", required=True, metavar="SEABED", help=SEABED_HELP)
     p.add_argument("--controller", default="regulator", choices=CONTROLLERS,
                    help="regulator (default, the paper's output regulator), simple (the "
@@ -76,6 +78,9 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    "vertical distance below the vehicle, the paper's assumption). Default: the "
                    f"config's [sensor] preset ({DEFAULT_SENSOR} if it has none); replaces the "
                    "preset and keeps the section's overrides")
+    p.add_argument("--allow-unstable", action="store_true",
+                   help="fly a design that its own analysis shows unstable (otherwise "
+                   "refused, exit 1)")
     p.add_argument("--no-ahrs", action="store_true",
                    help="the vehicle has no attitude sensor: the regulator uses its own pitch "
                    "estimate, the baselines get no tilt compensation")
@@ -86,7 +91,9 @@ def register(subparsers: Any) -> None:
     s = subparsers.add_parser(
         "simulate", help="closed-loop simulation of the designed controller",
         description="Closed-loop simulation (vertical plane, first-order autopilots, plant "
-        "1 ms / control 10 ms / altimeter 100 ms). Metrics on e = z_s(x) - h_d - z over "
+        f"1 ms / control 10 ms / the echo sounder at its preset's rate: {DEFAULT_SENSOR} "
+        f"{sensors.PRESETS[DEFAULT_SENSOR].echo.rate_hz:g} Hz by default, the paper's ideal "
+        "altimeter every 100 ms with --sensor ideal). Metrics on e = z_s(x) - h_d - z over "
         "[t_ss, t_f].")
     _add_common(s)
     s.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
@@ -157,19 +164,24 @@ def _plant_name(args: argparse.Namespace) -> str:
     return name
 
 
-def _design_if_needed(cfg: Config, controller: str) -> Any:
+def _design_if_needed(cfg: Config, controller: str, allow_unstable: bool = False) -> Any:
+    """The regulator's design (None for a baseline); an unstable one is refused
+    (:class:`UnstableDesignError`, exit 1) unless ``allow_unstable``."""
     if controller != "regulator":
         return None
     from ..design import run_design
 
-    return run_design(cfg)
+    design = run_design(cfg)
+    if not allow_unstable:
+        design.require_stable()
+    return design
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``bottomfollow simulate [CONFIG] --seabed SEABED [--controller NAME] [--json]``."""
     cfg, seabed, opts = _inputs(args)
     controller = getattr(args, "controller", "regulator")
-    design = _design_if_needed(cfg, controller)
+    design = _design_if_needed(cfg, controller, bool(getattr(args, "allow_unstable", False)))
     res = simulate(cfg, seabed, controller, opts, design=design,
                    backend=getattr(args, "backend", "auto"))
     _emit(args, res, lambda: _summary(cfg, res))
@@ -228,7 +240,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     if dask is not None:
         dask = check_dask_address(dask)  # before the (slow) design
     controller = getattr(args, "controller", "regulator")
-    design = _design_if_needed(cfg, controller)
+    design = _design_if_needed(cfg, controller, bool(getattr(args, "allow_unstable", False)))
     seed = int(getattr(args, "seed", 3))
     spread = float(getattr(args, "spread", 0.2))
     if not (math.isfinite(spread) and 0.0 <= spread < 1.0):

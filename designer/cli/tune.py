@@ -3,26 +3,53 @@
 :func:`register` adds the subcommand to the lead's parser (:mod:`designer.cli`); the
 handler checks ``--out`` before any work, runs :func:`bottomfollow.designer.tune.tune`,
 writes ``config.toml``, ``tune.json``, ``report.md`` and the PNGs with
-:func:`~bottomfollow.designer.cli.output.write_output_dir` and returns 0. Bad input
-raises ``ConfigError``/``SeabedError`` (exit 2, one line).
+:func:`~bottomfollow.designer.outdir.write_output_dir` and returns 0. Bad input
+raises ``ConfigError``/``SeabedError`` (exit 2, one line). No safe candidate on the
+training cuts: exit 1, nothing written. The chosen design closer to the seabed than the
+clearance on a held-out cut: the report is written without ``config.toml``, exit 1.
+SURVEY may be the file name of a shipped grid (``portsmouth_sh2007_grid.npz``, ...).
 """
 
 from __future__ import annotations
 
 import argparse
 import shlex
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from ..config import ConfigError, load_config
+from ..seabed import SeabedError, bathymetry_dir
 from ..sim import sensors
+from ..sim.dask import check_dask_address
 from ..tune import DEFAULT_SENSOR, Criterion, TuneOptions
-from .output import check_output_dir, write_output_dir
-from .progress import progress_lines
+from .outputs import check_out, input_files, write_out
+from .progress import progress_lines, show_bars
 
 #: The base configuration when ``--config`` is not given.
 DEFAULT_BASE = "real_seabed"
+#: The files ``tune`` writes (besides the manifest).
+TUNE_FILES = ("config.toml", "tune.json", "report.md", "survey_map.png", "spectrum.png",
+              "held_out_e_ss_inf.png")
+
+
+def shipped_grids() -> list[str]:
+    """File names of the survey grids shipped with the package."""
+    return sorted(q.name for q in bathymetry_dir().glob("*.npz"))
+
+
+def resolve_survey(survey: str) -> str:
+    """``survey`` as given if it exists, else the shipped grid of that file name
+    (:class:`SeabedError`, one line listing the shipped grids, if neither)."""
+    p = Path(survey)
+    if p.exists() or len(p.parts) != 1:
+        return survey
+    shipped = bathymetry_dir() / survey
+    if shipped.is_file():
+        return str(shipped)
+    raise SeabedError(f"{survey}: no such survey file, nor a shipped grid (shipped: "
+                      + ", ".join(shipped_grids()) + ")")
 
 
 def register(subparsers: Any) -> None:
@@ -35,7 +62,8 @@ def register(subparsers: Any) -> None:
         "training cuts' spectrum, fly every candidate design over the training cuts (disturbed "
         "scenario, a real echo sounder), choose by the criterion, and report the chosen design "
         "on held-out cuts against the simple and pid baselines.")
-    p.add_argument("survey", metavar="SURVEY", help="survey file or folder of GeoTIFF tiles")
+    p.add_argument("survey", metavar="SURVEY", help="survey file or folder of GeoTIFF tiles, "
+                   "or the file name of a shipped grid: " + ", ".join(shipped_grids()))
     p.add_argument("--out", default="build/tune", help="output folder (default build/tune)")
     p.add_argument("--force", action="store_true", help="write into a folder that holds files "
                    "bottomfollow did not write (same-named files are overwritten)")
@@ -106,6 +134,8 @@ def _options(args: argparse.Namespace) -> TuneOptions:
                     min_altitude_m=args.min_altitude, sensor=args.sensor,
                     disturbed=not args.nominal, workers=args.workers, dask=args.dask)
     o.validate()
+    if o.dask is not None:
+        check_dask_address(o.dask)  # a missing extra or a bad address: before any work
     return o
 
 
@@ -138,22 +168,43 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     base = load_config(args.config)
     options = _options(args)
-    check_output_dir(args.out, force=args.force)
+    survey = resolve_survey(str(args.survey))
+    inputs = input_files(survey, args.config)
+    check_out(args, "tune", TUNE_FILES, inputs)
     say = progress_lines(bool(args.verbose))
     t0 = time.perf_counter()
-    result = tune(args.survey, base, options, base_source=str(args.config), progress=say)
+    result = tune(survey, base, options, base_source=str(args.config), progress=say,
+                  bars=show_bars(bool(args.verbose)))
     command = command_line(args)
     say("writing the report ...")
     files = tune_files(result, command)
-    out = Path(args.out)
-    write_output_dir(out, files, command="tune", force=args.force)
+    if not result.held_out_clear:
+        files.pop("config.toml")  # nothing a user could take for a safe design
+    out = write_out(args, files, "tune", inputs)
     c = result.chosen
     wins = count_wins(result.test_runs)
-    print(f"bottomfollow tune '{args.survey}': chose {c.label}, N = {c.N}, T_x = {c.T_x:.4g} m, "
-          f"box {c.half_width:.3g} m ({options.criterion.value} e_ss_inf {c.score:.3g} m on "
-          f"{options.train_cuts} training cuts{'' if c.feasible else ', NOT feasible'})")
+    reg = result.test_runs["regulator"]
+    alts = [m.get("altitude_min") for m in reg]
+    low = [a for a in alts if a is not None]
+    n_close = sum(1 for a in alts if a is None or a < options.min_altitude_m)
+    lowest = f"{min(low):.2f} m" if low else "n/a"
+    if result.held_out_clear:
+        print(f"bottomfollow tune '{args.survey}': clearance kept: lowest altitude {lowest} on "
+              f"{len(reg)} held-out cuts (at least {options.min_altitude_m:g} m); chose "
+              f"{c.label}, N = {c.N}, T_x = {c.T_x:.4g} m, box {c.half_width:.3g} m")
+    else:
+        print(f"bottomfollow tune '{args.survey}': NOT SAFE: the chosen design {c.label} came "
+              f"below {options.min_altitude_m:g} m on {n_close} of {len(reg)} held-out cuts "
+              f"(lowest altitude {lowest}); no config.toml written, see {out}/report.md")
+    print(f"  training: {options.criterion.value} e_ss_inf {c.score:.3g} m on "
+          f"{options.train_cuts} cuts, clearance and pitch budget kept on every one")
     print(f"  held-out: beats both baselines on {wins['both']} of {wins['n']} cuts (simple "
           f"{wins['simple']}, pid {wins['pid']}); sensor {result.sensor}"
           + (f", dask {options.dask}" if options.dask else ""))
     print(f"  wrote {out}/ ({', '.join(sorted(files))}) in {time.perf_counter() - t0:.1f} s")
+    if not result.held_out_clear:
+        print(f"error: no safe design: {c.label}, the best on the training cuts, came below "
+              f"{options.min_altitude_m:g} m of altitude on {n_close} of {len(reg)} held-out "
+              "cuts", file=sys.stderr)
+        return 1
     return 0

@@ -196,6 +196,9 @@ def _gains(kw: dict[str, Any], exo: Exo) -> Gains:
         raise ConfigError("exo.N", f"must be an integer >= 1, got {exo.N!r}")
     if "L1" in out:
         out["L1"] = _matrix("gains.L1", out["L1"], 3, 2)
+    if ("L2_poles" in out and "L2" in out and isinstance(out["L2"], list)
+            and len(out["L2"]) != 2 * exo.N + 1):
+        del out["L2"]  # the placed poles replace L2: an L2 for another N is not needed
     if "L2" in out:
         out["L2"] = _matrix("gains.L2", out["L2"], 2 * exo.N + 1, 2)
     if "L2_poles" in out:
@@ -239,6 +242,9 @@ def load_config(path: str | Path | None) -> Config:
         except (OSError, UnicodeDecodeError) as exc:
             raise ConfigError("config", f"cannot read {p}: {exc}") from None
         return _parse(text, str(p), p.stem)
+    if p.is_dir():
+        raise ConfigError("config", f"{p}: is a folder, not a configuration file (give a TOML "
+                          f"file, or a shipped example: {', '.join(shipped_examples())})")
     name = str(path)
     if name in shipped_examples():
         text = (resources.files("bottomfollow.examples") / f"{name}.toml").read_text(

@@ -47,8 +47,8 @@ def check_sensor_value(name: str, key: str, value: Any) -> None:
         raise ConfigError(name, f"expected a number, got {value!r}")
     v = float(value)
     if key == "beam_deg" and not 0.0 < v < 90.0:
-        raise ConfigError(name, f"full beam width must be in (0, 90) deg, got {v:g} (a pencil "
-                          "beam is n_rays = 1)")
+        raise ConfigError(name, f"full beam width must be in (0, 90) deg, got {v:g}"
+                          + (" (a pencil beam is n_rays = 1)" if v <= 0.0 else ""))
     if key == "mount_deg" and not abs(v) <= 45.0:
         raise ConfigError(name, f"mount angle must be within +/-45 deg, got {v:g}")
     if key == "sidelobe_deg" and not 0.0 <= v < 90.0:

@@ -9,7 +9,7 @@ from .pipeline import (
     regulator_hessian_q,
     run_design,
 )
-from .stability import Stability, analyse
+from .stability import Stability, UnstableDesignError, analyse
 
-__all__ = ["Design", "GainSet", "Progress", "Stability", "analyse", "design_gains",
-           "measure_residuals", "regulator_hessian_q", "run_design"]
+__all__ = ["Design", "GainSet", "Progress", "Stability", "UnstableDesignError", "analyse",
+           "design_gains", "measure_residuals", "regulator_hessian_q", "run_design"]

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .. import regulator
+from .. import regulator, strictjson
 from ..config import CollocationMethod, Config
 from ..instruments import from_config, history_length
 from ..model import Model, build_model
@@ -24,7 +24,7 @@ from ..regulator import RegulatorTable
 from .clearance import clearance_params, clearance_summary
 from .gains import GainSet, design_gains
 from .range_observer import echo_loop_margins
-from .stability import Stability, analyse
+from .stability import Stability, UnstableDesignError, analyse, verdict
 
 Progress = Callable[[str], None]
 
@@ -50,8 +50,22 @@ class Design:
         pi = np.stack([pz, vals[:, 0], vals[:, 1]], axis=1)
         return vals[:, 2] - pi @ self.gains.K
 
+    def verdict(self) -> dict[str, Any]:
+        """The stability verdict of the design's own analysis (:func:`.stability.verdict`)."""
+        return verdict(self.cfg, self.stability, self.gains.eig_A_K(), self.gains.eig_A_L())
+
+    def require_stable(self) -> None:
+        """Raise :class:`UnstableDesignError` (one line) unless :meth:`verdict` is stable."""
+        v = self.verdict()
+        if not v["stable"]:
+            raise UnstableDesignError(
+                f"design '{self.cfg.name}' is unstable by its own analysis: "
+                + "; ".join(v["reasons"])
+                + " (raise autopilot.lambda_u/lambda_q, or pass --allow-unstable)")
+
     def to_json(self) -> dict[str, Any]:
-        """``design.json`` content (plain data, deterministic order)."""
+        """``design.json`` content (plain data, deterministic order, strict JSON: a
+        non-finite number is ``None``)."""
         t = self.table
         reg = {
             "method": t.method.value,
@@ -77,7 +91,7 @@ class Design:
                 "n_phase": len(t.data["s_nodes"]),
             }
         st = self.stability
-        return {
+        doc: dict[str, Any] = strictjson.clean({
             "config": self.cfg.to_dict(),
             "gains": {
                 "K": self.gains.K.tolist(),
@@ -94,11 +108,13 @@ class Design:
                 "omega_rad_s": self.model.omega.tolist(),
             },
             "regulator": reg,
-            "stability": {**st.summary(), "echo_loop": self.echo_loop},
+            "stability": {**st.summary(), "verdict": self.verdict(),
+                          "echo_loop": self.echo_loop},
             "safety": {"clearance": clearance_summary(
                 self.clearance or clearance_params(self.cfg, self.cfg.sampling.dt_control))},
             "timing_s": {k: round(v, 6) for k, v in self.timing.items()},
-        }
+        })
+        return doc
 
 
 def _pairs(eigs: np.ndarray) -> list[list[float]]:

@@ -261,7 +261,7 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
     Returns the largest real part of the loop's eigenvalues (1/s) for each, and
     the operating point where it occurs; negative: stable at every point; for
     ``altitude_as_range`` also the smallest pitch at which it is unstable over a
-    flat seabed (``flat_critical_pitch_deg``, NaN if none within the envelope).
+    flat seabed (``flat_critical_pitch_deg``, None if none within the envelope).
     """
     n = int(model.n_xi)
     A = np.asarray(model.A_p, dtype=float)
@@ -337,7 +337,7 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
                 if v > worst:
                     worst, at = v, (float(np.degrees(th)), float(s))
         out[key] = {"max_re": worst, "at_pitch_deg": at[0], "at_slope": at[1]}
-    crit = math.nan  # over a flat seabed: the smallest pitch at which it goes unstable
+    crit: float | None = None  # over a flat seabed: the smallest pitch at which it goes unstable
     for th in np.linspace(0.0, env, 61):
         if loop(-l2, 0.0, tilt_coupling(h, float(th) + mu, 0.0), ranged=False) > 0.0:
             crit = float(np.degrees(th))

@@ -268,3 +268,44 @@ def analyse(cfg: Config, model: Model, gains: GainSet, hq: np.ndarray) -> Stabil
         "norm_A1xi": float(np.linalg.norm(blk["A1xi"], 2)),
     }
     return Stability(blk, cl["H_u"], hq, lam_int, lam_bound, lam_crit, ss)
+
+
+class UnstableDesignError(RuntimeError):
+    """The design's own analysis shows it unstable (``docs/interfaces.md``: refused with
+    exit 1 and one line unless the user asks for it). The message is that line."""
+
+
+def verdict(cfg: Config, st: Stability, eig_A_K: np.ndarray, eig_A_L: np.ndarray
+            ) -> dict[str, Any]:
+    """Is the design stable by its own analysis? (``design.json`` ``stability.verdict``).
+
+    Rules: the configured autopilot bandwidth ``min(lambda_u, lambda_q)`` is above
+    ``lambda_critical`` (Section 4; the margin is their ratio), the linearised loop
+    (19a, b) at the configured bandwidths is Hurwitz (``steady_state.max_real_eig < 0``),
+    and ``A_K = A_p + B_p K`` and the observer matrix of eq. (12) have no eigenvalue with
+    a non-negative real part.
+
+    Returns
+    -------
+    dict
+        ``stable`` (bool), ``lambda_configured`` and ``lambda_critical`` (1/s), ``margin``
+        (their ratio, ``None`` when the critical bandwidth is not finite and positive),
+        ``reasons`` (the rules broken, empty when stable).
+    """
+    lam = float(min(cfg.autopilot.lambda_u, cfg.autopilot.lambda_q))
+    crit = float(st.lambda_critical)
+    margin = lam / crit if np.isfinite(crit) and crit > 0.0 else None
+    reasons = []
+    if not lam > crit:
+        reasons.append(f"autopilot bandwidth min(lambda_u, lambda_q) = {lam:.4g} 1/s is not "
+                       f"above the critical {crit:.4g} 1/s")
+    worst = float(st.steady_state["max_real_eig"])
+    if not worst < 0.0:
+        reasons.append(f"the linearised loop (19) has an eigenvalue with real part "
+                       f"{worst:.3g} 1/s >= 0")
+    for name, eig in (("A_K", eig_A_K), ("A_L", eig_A_L)):
+        re = float(np.max(np.real(eig)))
+        if not re < 0.0:
+            reasons.append(f"eig({name}) has real part {re:.3g} 1/s >= 0")
+    return {"stable": not reasons, "lambda_configured": lam, "lambda_critical": crit,
+            "margin": margin, "reasons": reasons}

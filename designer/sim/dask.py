@@ -35,8 +35,8 @@ def _core_sha() -> str:
 
 
 #: The message when dask.distributed is missing.
-DASK_MISSING = ("--dask needs dask.distributed, which is not installed: "
-                "pip install 'dask[distributed]'")
+DASK_MISSING = ("needs dask.distributed, a missing extra: "
+                "pip install 'bottomfollow[dask]'")
 #: Seconds to wait for the dask scheduler, and then for at least one worker.
 DASK_TIMEOUT_S = 10.0
 
@@ -53,14 +53,13 @@ def check_dask_address(address: Any) -> str:
     ConfigError
         (field ``dask``) an empty address, or one without a known scheme, a
         host or a valid port.
-    SimulationError
-        dask.distributed is not installed.
+        (field ``--dask``) dask.distributed is not installed (a missing extra: exit 2).
     """
     try:
         from distributed.comm.addressing import parse_address, parse_host_port
         from distributed.comm.registry import backends
     except ImportError:
-        raise SimulationError(DASK_MISSING) from None
+        raise ConfigError("--dask", DASK_MISSING) from None
     if not isinstance(address, str) or not address.strip():
         raise ConfigError("dask", f"needs a scheduler address such as tcp://127.0.0.1:8786, "
                           f"got {address!r}")
@@ -99,7 +98,7 @@ def _run_dask(address: str, make_tasks: Callable[[int], list[tuple[Any, ...]]], 
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise SimulationError(DASK_MISSING) from None
+        raise SimulationError("--dask " + DASK_MISSING) from None
     try:
         client = Client(address, timeout=DASK_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:

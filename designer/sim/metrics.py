@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ..strictjson import clean
 from .layout import M, P
 from .runspec import RunSpec
 
@@ -35,24 +36,8 @@ class SimResult:
                     "z0": self.z0,
                     "wall_s": round(self.wall_s, 4),
                     "warnings": list(self.warnings)})
-        cleaned: dict[str, Any] = _json_clean(out)
+        cleaned: dict[str, Any] = clean(out)
         return cleaned
-
-
-def _json_clean(obj: Any) -> Any:
-    """Replace non-finite floats by ``None`` (strict JSON), numpy scalars by Python."""
-    if isinstance(obj, dict):
-        return {k: _json_clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_clean(v) for v in obj]
-    if isinstance(obj, np.bool_ | bool):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    return obj
 
 
 

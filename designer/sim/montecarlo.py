@@ -16,10 +16,10 @@ import numpy as np
 
 from ..config import Config, ConfigError, Vehicle
 from ..seabed import Seabed
+from ..strictjson import clean
 from .controllers import make_controller
 from .core import _mc_worker, build_core
 from .dask import _core_sha, _run_dask, check_dask_address
-from .metrics import _json_clean
 from .run import _resolve, run_warnings
 from .runspec import build_spec, flown_sensors
 from .scenario import SimOptions
@@ -102,7 +102,7 @@ class MonteCarloResult:
         }
         if self.backend == "dask":
             out["dask_address"] = self.dask_address
-        cleaned: dict[str, Any] = _json_clean(out)
+        cleaned: dict[str, Any] = clean(out)
         return cleaned
 
 

@@ -47,7 +47,8 @@ from .verdicts import PAPER_T3, PAPER_T4, Verdict
 def paper_files(runs: int = 100, seed: int = 3,
                 progress: Callable[[str], None] | None = None,
                 survey_count: int = 16,
-                configs: Mapping[str, Config] | None = None) -> dict[str, str | bytes]:
+                configs: Mapping[str, Config] | None = None,
+                bars: bool = False) -> dict[str, str | bytes]:
     """Every output file of ``bottomfollow paper`` (nothing is written).
 
     Parameters
@@ -57,13 +58,16 @@ def paper_files(runs: int = 100, seed: int = 3,
     seed : int
         Monte Carlo seed.
     progress : callable, optional
-        Called with one progress line per stage.
+        Called with one progress line per stage, and one per Monte Carlo row of
+        Table 4 (starting with two spaces: the CLI shows those with ``-v``).
     survey_count : int
         Random Monterey transects in Table 3b.
     configs : mapping, optional
         Override of the shipped examples, keys ``"paper_sinusoid"``,
         ``"paper_real"``, ``"real_seabed"`` (a missing key uses the shipped
         file). Every table row names the configuration it used.
+    bars : bool
+        A progress bar per Monte Carlo row of Table 4 on stderr.
 
     Returns
     -------
@@ -80,7 +84,8 @@ def paper_files(runs: int = 100, seed: int = 3,
 
     def say(msg: str) -> None:
         if progress:
-            progress(f"[{time.perf_counter() - t0:6.1f} s] {msg}")
+            item = "  " if msg.startswith("  ") else ""
+            progress(f"{item}[{time.perf_counter() - t0:6.1f} s] {msg.strip()}")
 
     c = _configs(configs)
     cfg_s = c["paper_sinusoid"]
@@ -128,9 +133,10 @@ def paper_files(runs: int = 100, seed: int = 3,
         mcs[name] = {}
         for label in (PLACED, TABLE2_ROW, "simple"):
             ctrl, key = ROWS[label]
+            say(f"  Table 4: {name}, {label}, {runs} runs")
             mc = monte_carlo(cfgs[key], real[name], runs, seed, ctrl,
                              SimOptions(t_final=T_FINAL), design=ds[key],
-                             progress=False).to_json()
+                             progress=bars).to_json()
             mc["config"] = labels[key]
             mcs[name][label] = mc
     t4, md4, v = table4(mcs, runs, seed)
