@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from ..config import Config, ConfigError
 from ..seabed import Grid, Seabed, SeabedError
@@ -107,6 +106,8 @@ class TunePlan:
 
 
 def _bar(show: bool, total: int, desc: str, unit: str) -> Any:
+    from tqdm import tqdm  # here: the CLI's start-up does not import it
+
     return tqdm(total=total, desc=desc, unit=unit, disable=not show, file=sys.stderr,
                 leave=False, dynamic_ncols=True)
 
