@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from test_install import installed  # noqa: F401, F811  (the pip install --target fixture)
 
 from bottomfollow.designer.cli import build_parser
 from bottomfollow.designer.cli.tune import resolve_survey
@@ -81,19 +82,8 @@ def test_readme_commands_parse_and_name_shipped_things() -> None:
             made.add(args.out)
 
 
-@pytest.fixture(scope="module")
-def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """``pip install --no-deps --target T .``: the wheel's content, not the repository."""
-    target = tmp_path_factory.mktemp("site")
-    proc = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                           "--target", str(target), str(ROOT)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        pytest.skip(f"pip could not build the wheel here: {proc.stderr.strip()[-300:]}")
-    return target
-
-
 @pytest.mark.slow
-def test_readme_commands_run_as_written(installed: Path, tmp_path: Path) -> None:
+def test_readme_commands_run_as_written(installed: Path, tmp_path: Path) -> None:  # noqa: F811
     """Every README command exits 0 in an empty folder with the installed package (a
     command that appears twice runs once: the same folder, the same result)."""
     work = tmp_path / "empty"
