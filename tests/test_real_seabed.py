@@ -89,12 +89,16 @@ def test_seabed_estimate_c_equals_python(placed) -> None:  # type: ignore[no-unt
     assert np.max(np.abs(err)) < 0.1
 
 
-def _e_inf(cfg, d, sb, ctrl, **kw):  # type: ignore[no-untyped-def]
+def _metrics(cfg, d, sb, ctrl, **kw):  # type: ignore[no-untyped-def]
     setup = make_controller(ctrl, cfg, d, need_c=True)
     r = simulate(cfg, sb, ctrl, SimOptions(t_final=1000.0, log_dt=None, **kw), design=d,
                  backend="c", setup=setup)
     assert r.metrics["converged"], (sb.name, ctrl)
-    return r.metrics["e_ss_inf"]
+    return r.metrics
+
+
+def _e_inf(cfg, d, sb, ctrl, **kw):  # type: ignore[no-untyped-def]
+    return _metrics(cfg, d, sb, ctrl, **kw)["e_ss_inf"]
 
 
 @pytest.mark.parametrize("name", ["bering", "monterey_flank"])
@@ -110,19 +114,28 @@ def test_regulator_beats_simple_and_pid_on_real_transects(placed, name: str) -> 
 
 
 @pytest.mark.slow
-def test_regulator_wins_most_random_monterey_cuts(placed) -> None:  # type: ignore[no-untyped-def]
-    """Not one chosen transect: 6 seeded random cuts, started 5 m above the target."""
+def test_regulator_on_random_monterey_cuts(placed) -> None:  # type: ignore[no-untyped-def]
+    """Not one chosen transect: 6 seeded random cuts, started 5 m above the target.
+
+    Seed 5 is a tuning seed (``benchmarks.seeds``). What holds by construction is checked
+    (every run converges, no contact, the pitch within the envelope); the win counts are
+    measured, printed, and reported by ``benchmarks.sensor_table`` on the report seeds,
+    not pinned here (issue 20, item 4).
+    """
     cfg, d = placed
     grid = load_grid(bathymetry_dir() / "monterey_canyon_grid.npz")
     cuts = random_transects(grid, 6, 600.0, seed=5)
     assert len(cuts) == 6
-    wins = 0
+    wins = {"simple": 0, "pid": 0}
     for sb in cuts:
         z0 = float(sb.depth_at(0.0)) - cfg.mission.h_d - 5.0
-        e = {c: _e_inf(cfg, d, sb, c, z0=z0) for c in ("regulator", "simple", "pid")}
-        assert e["regulator"] < e["simple"], (sb.name, e)
-        wins += e["regulator"] < e["pid"]
-    assert wins >= 4
+        m = {c: _metrics(cfg, d, sb, c, z0=z0) for c in ("regulator", "simple", "pid")}
+        reg = m["regulator"]
+        assert reg["altitude_min"] >= cfg.safety.floor_m, (sb.name, reg["altitude_min"])
+        assert reg["theta_max_deg"] <= cfg.limits.theta_max_deg, (sb.name, reg["theta_max_deg"])
+        for c in wins:
+            wins[c] += reg["e_ss_inf"] < m[c]["e_ss_inf"]
+    print("regulator below simple / pid on", wins, "of", len(cuts))
 
 
 def test_random_transects_are_seeded_and_filtered() -> None:

@@ -357,8 +357,17 @@ def test_portsmouth_bag(tmp_path: Path) -> None:
     assert len(j["held_out"]["runs"]["regulator"]) == 10
     cfg = load_config(tmp_path / "T" / "config.toml")
     assert (cfg.exo.N, cfg.exo.T_x) == (j["chosen"]["N"], j["chosen"]["T_x"])
-    # issue 13's acceptance: the tuned design beats both baselines on 80 % of the held-out
-    # cuts, with no contact and within the pitch budget
-    assert j["held_out"]["wins"]["both"] >= 8, j["held_out"]["wins"]
+    # what holds by construction (issue 20, item 4: no test pins a measured count): the
+    # chosen candidate ranks first: feasible if any is, and scoring no worse on the training
+    # cuts than the base or any other feasible candidate; the held-out win count is computed
+    # and reported, and the held-out runs stay clear of the seabed and within the pitch budget
+    feasible = [c for c in j["candidates"] if c["designed"] and c["feasible"]]
+    assert feasible and j["chosen"]["feasible"]
+    assert all(j["chosen"]["score"] <= c["score"] for c in feasible)
+    wins = j["held_out"]["wins"]
+    assert wins == count_wins(j["held_out"]["runs"])
+    assert any(v["text"].startswith(f"the tuned design beats both baselines on {wins['both']} "
+                                    "of 10") for v in j["verdicts"]), j["verdicts"]
+    print("held-out wins", wins)
     reg = j["held_out"]["runs"]["regulator"]
     assert all(m["altitude_min"] >= 1.0 and m["theta_max_deg"] <= 45.0 for m in reg)
