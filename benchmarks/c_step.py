@@ -42,6 +42,7 @@ import numpy as np
 
 from benchmarks import casadi_step
 from benchmarks.common import CommandError, Section, run, verdict
+from benchmarks.seeds import INPUT_SEEDS
 from bottomfollow.designer.controller.reference import ReferenceController
 
 DRIVER = Path(__file__).resolve().parent / "bench_driver.c"
@@ -83,7 +84,8 @@ class Settings:
                    verify_steps=3000, verify_py_steps=1000)
 
 
-def measurement_sequence(params: dict[str, Any], steps: int, seed: int = 2024) -> np.ndarray:
+def measurement_sequence(params: dict[str, Any], steps: int,
+                         seed: int = INPUT_SEEDS["measurement_sequence"]) -> np.ndarray:
     """``(steps, 3)`` array of ``[depth, altitude, altitude_fresh]``, deterministic.
 
     The vehicle rides ``h_d`` above a seabed ``45 + 4 sin(2 pi V_d t / 100)``
@@ -104,7 +106,8 @@ def measurement_sequence(params: dict[str, Any], steps: int, seed: int = 2024) -
     return np.stack([depth, altitude, fresh.astype(float)], axis=1)
 
 
-def stress_sequence(params: dict[str, Any], steps: int, seed: int = 7) -> np.ndarray:
+def stress_sequence(params: dict[str, Any], steps: int,
+                    seed: int = INPUT_SEEDS["stress_sequence"]) -> np.ndarray:
     """:func:`measurement_sequence` with faults, to check the branches of an implementation.
 
     Seeded: 3 % of the fresh altitude samples NaN and 3 % offset by +6 m (the

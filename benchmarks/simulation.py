@@ -24,6 +24,7 @@ import traceback
 from typing import Any
 
 from benchmarks.common import Section, fmt_s, load_average, verdict
+from benchmarks.seeds import INPUT_SEEDS
 from bottomfollow.designer import sim
 from bottomfollow.designer.sim.sixdof import SixDofParams
 
@@ -102,8 +103,9 @@ def run(design: Any, quick: bool = False) -> Section:
         load = load_average()
         try:
             t0 = time.perf_counter()
-            r = sim.monte_carlo(cfg, SEABED, runs=runs, seed=3, controller="regulator",
-                                options=opts, design=design, workers=w, progress=False)
+            r = sim.monte_carlo(cfg, SEABED, runs=runs, seed=INPUT_SEEDS["timed_monte_carlo"],
+                                controller="regulator", options=opts, design=design,
+                                workers=w, progress=False)
             wall = time.perf_counter() - t0
         except Exception as exc:
             traceback.print_exc()
