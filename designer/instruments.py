@@ -22,6 +22,7 @@ from .config import (
     Sensor,
     check_sensor_value,
 )
+from .config.parameters import constant
 
 
 class NoReturn(StrEnum):
@@ -271,8 +272,9 @@ def resolve(sensor: Sensors | str | None) -> Sensors:
     return out
 
 
-#: Largest history the latency may need (control periods): a bound on the struct.
-HIST_MAX = 256
+#: Largest history the latency may need (control periods): a bound on the struct
+#: (designer/config/parameters.py).
+HIST_MAX = int(constant("HIST_MAX"))
 
 
 def history_length(sensors: Sensors, dt: float) -> int:

@@ -296,7 +296,7 @@ def _break_run(tracker: bool) -> dict[str, float]:
                               sensor=Sensor(preset="imagenex852", n_rays=1))
     if not tracker:
         cfg = dataclasses.replace(cfg, range_observer=dataclasses.replace(
-            cfg.range_observer, tracker_slope_noise=0.0))
+            cfg.range_observer, tracker=False))
     p = controller_params(run_design(cfg))
     ref = ReferenceController(p)
     dt, V_d, n_ping = float(p["dt"]), float(p["V_d"]), int(p["range"]["spread"])

@@ -106,8 +106,8 @@ def test_config_loads_with_the_chosen_design(tuned: Path, survey: Path) -> None:
         "observer_scale", 1.0)
     assert cfg.gains.L2_poles[:3] == tuple(scale * p for p in base.gains.L2_poles)
     assert cfg.safety == base.safety and cfg.vehicle == base.vehicle
-    assert cfg.range_observer.tracker_slope_noise == (
-        0.0 if ch["label"].endswith("-exo") else base.range_observer.tracker_slope_noise)
+    assert cfg.range_observer.tracker is not ch["label"].endswith("-exo")
+    assert cfg.range_observer.tracker_slope_noise == base.range_observer.tracker_slope_noise
     assert cfg.sensor.preset == "imagenex852"  # designed for the instrument it flew with
 
 

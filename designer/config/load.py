@@ -148,6 +148,7 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
                 raise ConfigError(f"{sec}.{key}", f"unknown key; known keys: {known}")
             kwargs[key] = _convert(sec, key, v, getattr(defaults, key))
         sections[sec] = kwargs
+    _old_tracker_switch(sections.get("range_observer", {}))
     gains_kw = sections.get("gains", {})
     exo = Exo(**sections.get("exo", {}))
     cfg = Config(
@@ -167,6 +168,13 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
     )
     validate(cfg)
     return cfg
+
+
+def _old_tracker_switch(kw: dict[str, Any]) -> None:
+    """The documented mapping of the switch before ``range_observer.tracker`` existed:
+    ``tracker_slope_noise = 0`` without ``tracker`` reads as ``tracker = false``."""
+    if "tracker" not in kw and kw.get("tracker_slope_noise") == 0.0:
+        kw["tracker"] = False
 
 
 def _sensor_section(value: dict[str, Any]) -> dict[str, Any]:

@@ -377,7 +377,8 @@ class Sensor:
 class RangeObserver:
     """The seabed observer of the echo-sounder path (``bf_step_range``; design notes,
     item 15): a discrete Kalman filter of the exo-system (6) with the measurement
-    model of the body-mounted beam.
+    model of the body-mounted beam. Units and ranges of every key:
+    ``docs/parameters.md`` (:mod:`.parameters`).
 
     Attributes
     ----------
@@ -427,16 +428,20 @@ class RangeObserver:
         zero: the seabed's harmonics as a stationary process around the mean depth,
         so that a trend is taken by the mean and not by a harmonic pair growing
         beyond the box with the mean cancelling it. 0: the exo-system's rotation.
-    tracker_slope_noise : float
+    tracker : bool
         The slope tracker (design notes, item 15): a second, two-state Kalman filter
         of the seabed below the vehicle, its depth and its slope, fed the same placed
         echoes, whose slope replaces the exo-state's in the law's lookup (the
-        feed-forward ``pi(eta2)``, ``alpha(eta2)``). Its slope is a random walk in
-        the distance travelled, of this intensity (std of the slope's change over
-        one metre, 1/sqrt(m)): a seabed of planes meeting at breaks, whose slope
-        the feed-forward needs within seconds of a break, while the exo-state's
-        own slope must stay slow (it places the echoes and bounds the floor).
-        0: no tracker, the law uses the exo-state's slope.
+        feed-forward ``pi(eta2)``, ``alpha(eta2)``). ``false``: no tracker, the law
+        uses the exo-state's slope (compiled out of the C, ``#if BF_TRACKER``).
+    tracker_slope_noise : float
+        The tracker's slope is a random walk in the distance travelled, of this
+        intensity (std of the slope's change over one metre, 1/sqrt(m)): a seabed of
+        planes meeting at breaks, whose slope the feed-forward needs within seconds
+        of a break, while the exo-state's own slope must stay slow (it places the
+        echoes and bounds the floor). Must be > 0 with ``tracker = true``. A
+        configuration that gives ``tracker_slope_noise = 0`` and no ``tracker`` (the
+        switch before ``tracker`` existed) reads as ``tracker = false``.
     tracker_depth_noise : float
         The same for the tracker's depth (m/sqrt(m)).
     tracker_slope_sigma : float
@@ -461,6 +466,7 @@ class RangeObserver:
     speed_process_gain: float = 1.0e-7
     speed_max: float = 0.1
     harmonic_damping: float = 4.0
+    tracker: bool = True
     tracker_slope_noise: float = 0.02
     tracker_depth_noise: float = 0.01
     tracker_slope_sigma: float = 0.5

@@ -211,6 +211,10 @@ def validate(cfg: Config) -> None:
         if not 0.0 <= getattr(ro, name) <= 1.0:
             raise ConfigError(f"range_observer.{name}", "must be in [0, 1], got "
                               f"{getattr(ro, name):g}")
+    if ro.tracker and not ro.tracker_slope_noise > 0.0:
+        raise ConfigError("range_observer.tracker_slope_noise",
+                          "must be > 0 with range_observer.tracker = true (to turn the slope "
+                          "tracker off, set tracker = false)")
     if not 0.0 <= ro.harmonic_damping <= 100.0:
         raise ConfigError("range_observer.harmonic_damping",
                           f"must be in [0, 100], got {ro.harmonic_damping:g}")

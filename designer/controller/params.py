@@ -11,6 +11,7 @@ import numpy as np
 
 from ...codegen.render import canonical_json, params_digest
 from ..config import CollocationMethod
+from ..config.parameters import constant
 from ..design.clearance import THETA_EST_MAX_DEG, clearance_params
 from ..design.range_observer import range_params
 from ..model import fp_parameters
@@ -69,14 +70,15 @@ def member_length(n: int | str | None, n_xi: int, hist: int) -> int:
 
 #: Schema version of :func:`controller_params`.
 PARAMS_SCHEMA = 5
+# The compiled-in constants; values, units and reasons: designer/config/parameters.py.
 #: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.
-DEPTH_MAX = 1.0e4
+DEPTH_MAX = constant("DEPTH_MAX")
 #: Largest ``|state|`` accepted before re-initialisation (m, m/s, rad).
-STATE_MAX = 1.0e6
+STATE_MAX = constant("STATE_MAX")
 #: Distance (m) the estimated depth may move from ``z_ref`` before ``z_ref`` follows.
-RECENTER_M = 8.0
+RECENTER_M = constant("RECENTER_M")
 #: Saturation of the altitude-age counter (control periods).
-ALT_AGE_CAP = 2**31 - 1
+ALT_AGE_CAP = int(constant("ALT_AGE_CAP"))
 
 
 def _floats(a: Any) -> Any:
@@ -202,7 +204,7 @@ def controller_params(design: Any) -> dict[str, Any]:
     if sf.depth_error_max is not None:
         e_max = float(sf.depth_error_max)
     elif K[0] != 0.0:
-        e_max = float(0.8 * theta_env * abs(K[2]) / abs(K[0]))
+        e_max = float(constant("DEPTH_ERROR_GLIDE_FRACTION") * theta_env * abs(K[2]) / abs(K[0]))
     else:
         e_max = 1.0e6
     outage_ratio = float(sf.outage_s) / dt

@@ -62,12 +62,13 @@ from typing import Any
 import numpy as np
 
 from ..config import Config, ConfigError
+from ..config.parameters import constant
 from ..instruments import from_config
 from ..model import fp_parameters
 
 #: Bound (deg) of the controller's pitch estimate (at least ``limits.theta_max_deg``);
-#: the loss table spans it.
-THETA_EST_MAX_DEG = 80.0
+#: the loss table spans it (value and reason: designer/config/parameters.py).
+THETA_EST_MAX_DEG = constant("THETA_EST_MAX_DEG")
 #: Points of the loss table over the pitch (uniform in ``[-theta_est_max, theta_est_max]``).
 N_THETA = 33
 #: Rise slopes of the table (``N_SLOPE`` points over ``[-tan theta_env, tan(RISE_HI

@@ -58,15 +58,19 @@ import numpy as np
 import scipy.linalg
 
 from ..config import Config
+from ..config.parameters import constant
 from ..instruments import from_config, history_length, ping_steps
 from ..regulator import linear_regulator
 
-#: Floor of the covariance's diagonal (m^2): keeps it positive in single precision.
-P_MIN = 1.0e-9
+#: Floor of the covariance's diagonal (m^2): keeps it positive in single precision
+#: (value and reason: designer/config/parameters.py).
+P_MIN = constant("P_MIN")
 #: Slowest ping rate (Hz) the estimator covers (issue 19 item 2: 1 to 20 Hz): a
 #: correction is spread over the interval since the last accepted sample, at most
 #: ``1 / (SLOWEST_PING_HZ dt)`` control periods (``spread_max``).
-SLOWEST_PING_HZ = 1.0
+SLOWEST_PING_HZ = constant("SLOWEST_PING_HZ")
+
+
 def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     """The constants of the echo-sounder path (units in the keys' comments).
 
@@ -176,10 +180,11 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         # the seabed normal is within lobe_reach of it; not predicted, its misplacement
         # is added to the sample's variance
         "sidelobe": 0.0 if e.vertical else math.radians(e.sidelobe_deg),
-        "lobe_reach": math.radians(e.sidelobe_incidence_deg) + 3.0 * sigma_pitch,
-        # the slope tracker (0: none): depth and slope below the vehicle, random walks
-        # in the distance travelled, V_d dt per period
-        "tracker": bool(ro.tracker_slope_noise > 0.0),
+        "lobe_reach": (math.radians(e.sidelobe_incidence_deg)
+                       + constant("LOBE_REACH_SIGMAS") * sigma_pitch),
+        # the slope tracker (range_observer.tracker): depth and slope below the vehicle,
+        # random walks in the distance travelled, V_d dt per period
+        "tracker": bool(ro.tracker),
         "trk_q_dt": [float(ro.tracker_depth_noise) ** 2 * V_d * dt,
                      float(ro.tracker_slope_noise) ** 2 * V_d * dt],
         "trk_p0": [float(cfg.exo.amplitude) ** 2, float(ro.tracker_slope_sigma) ** 2],

@@ -88,7 +88,7 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     follow :func:`_poles_for`, multiplied by ``observer_scale`` (0.5: a seabed observer
     half as fast), and ``range_observer`` process gains by its square (the same for the
     Kalman observer of ``bf_step_range``); ``tracker = False`` turns the slope tracker
-    off (``range_observer.tracker_slope_noise = 0``), else it is the base's.
+    off (``range_observer.tracker = false``), else it is the base's.
 
     Raises
     ------
@@ -109,7 +109,7 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     for key in ("process_gain", "mean_process_gain", "slope_process_gain"):
         d["range_observer"][key] = float(d["range_observer"][key]) * observer_scale ** 2
     if not tracker:
-        d["range_observer"]["tracker_slope_noise"] = 0.0
+        d["range_observer"]["tracker"] = False
     d["exo"].update(N=n, T_x=float(cand.T_x), amplitude=float(cand.amplitude))
     d["collocation"]["half_width"] = float(cand.half_width)
     if n != base.exo.N:

@@ -147,7 +147,7 @@ def plan_tune(survey: str | os.PathLike[str], base: Config, o: TuneOptions, say:
     say(f"survey analysis: {len(proposed)} candidates from {len(train)} training cuts")
     entries = [_Entry(BASE_KEY, base.exo.N, base.exo.T_x, base.exo.amplitude, base.half_width,
                       {}, config_toml(base), None)]
-    trackers = (True, False) if base.range_observer.tracker_slope_noise > 0.0 else (False,)
+    trackers = (True, False) if base.range_observer.tracker else (False,)
     groups: list[list[int]] = [[0]]
     for k, c in enumerate(proposed, start=1):
         for scale in o.observer_scales:

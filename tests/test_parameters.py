@@ -1,0 +1,243 @@
+"""The table of parameters (``designer/config/parameters.py``, issue 20, item 3).
+
+Every configuration key is listed once, every listed test exists, the stated ranges
+are the loader's, the ``[sensor]`` keys marked as the simulator's are exactly those
+that never reach the controller, the constants are the controller's, and
+``docs/parameters.md`` is the table's. To rewrite the docs after a change of the
+table::
+
+    BF_UPDATE_GOLDEN=1 python -m pytest tests/test_parameters.py
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import difflib
+import json
+import math
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from bottomfollow.designer.config import ConfigError, Sensor, default_config, from_dict, load_config
+from bottomfollow.designer.config.parameters import (
+    PARAMETERS,
+    Kind,
+    c_comment,
+    config_keys,
+    constant,
+    markdown,
+)
+from bottomfollow.designer.controller import params as controller_params_module
+from bottomfollow.designer.design import range_observer
+from bottomfollow.designer.design.range_observer import range_params
+from bottomfollow.designer.instruments import from_config
+from bottomfollow.designer.model.vertical import build_model
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs" / "parameters.md"
+
+
+def test_every_config_key_is_listed_once() -> None:
+    listed = [p.name for p in PARAMETERS if p.kind is not Kind.CONSTANT]
+    assert len(listed) == len(set(listed)), "a key is listed twice"
+    assert listed == config_keys()  # every key, in the schema's order
+    names = [p.name for p in PARAMETERS]
+    assert len(names) == len(set(names))
+    for p in PARAMETERS:
+        assert p.unit and p.meaning and p.test, p.name
+        assert (p.value is not None) is (p.kind is Kind.CONSTANT), p.name
+        assert p.kind is not Kind.SCENARIO or p.name.startswith("sensor."), p.name
+
+
+def _test_functions() -> set[str]:
+    out = set()
+    for path in sorted((ROOT / "tests").glob("test_*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef) and node.name.startswith("test_"):
+                out.add(f"tests/{path.name}::{node.name}")
+    return out
+
+
+def test_every_listed_test_exists() -> None:
+    known = _test_functions()
+    missing = sorted({p.test for p in PARAMETERS} - known)
+    assert not missing, missing
+
+
+def test_docs_table_is_up_to_date() -> None:
+    text = markdown()
+    if os.environ.get("BF_UPDATE_GOLDEN"):
+        DOCS.write_text(text, encoding="utf-8")
+    old = DOCS.read_text(encoding="utf-8") if DOCS.exists() else ""
+    diff = "".join(difflib.unified_diff(old.splitlines(keepends=True),
+                                        text.splitlines(keepends=True),
+                                        fromfile="docs/parameters.md (committed)",
+                                        tofile="docs/parameters.md (fresh)", n=1))
+    assert old == text, ("docs/parameters.md is out of date; run `python3 -m "
+                         "bottomfollow.designer.config.parameters > docs/parameters.md`\n"
+                         + diff[:5000])
+
+
+_INTERVAL = re.compile(r"^([\[(])\s*(-?[0-9.e+-]+)\s*,\s*(-?[0-9.e+-]+)\s*([\])])$")
+_BOUND = re.compile(r"^(>=|<=|>|<)\s*(-?[0-9.e+-]+)$")
+
+
+def _outside(rng: str, integer: bool = False) -> list[float] | None:
+    """Values just outside a machine-readable range (None: the range is words)."""
+    def below(b: float, closed: bool) -> float:
+        if integer:
+            return math.ceil(b) - 1 if closed else b
+        return b - 1e-6 * max(1.0, abs(b)) if closed else b
+
+    def above(b: float, closed: bool) -> float:
+        if integer:
+            return math.floor(b) + 1 if closed else b
+        return b + 1e-6 * max(1.0, abs(b)) if closed else b
+
+    m = _INTERVAL.match(rng)
+    if m:
+        return [below(float(m[2]), m[1] == "["), above(float(m[3]), m[4] == "]")]
+    m = _BOUND.match(rng)
+    if m:
+        b = float(m[2])
+        return [{">": below(b, False), ">=": below(b, True), "<": above(b, False),
+                 "<=": above(b, True)}[m[1]]]
+    return None
+
+
+def _inside(rng: str, value: float) -> bool:
+    m = _INTERVAL.match(rng)
+    if m:
+        lo, hi = float(m[2]), float(m[3])
+        return ((lo < value if m[1] == "(" else lo <= value)
+                and (value < hi if m[4] == ")" else value <= hi))
+    m = _BOUND.match(rng)
+    assert m
+    b = float(m[2])
+    return {">": value > b, ">=": value >= b, "<": value < b, "<=": value <= b}[m[1]]
+
+
+_RANGED = [p for p in PARAMETERS if p.kind is not Kind.CONSTANT and _outside(p.range)]
+
+
+@pytest.mark.parametrize("p", _RANGED, ids=[p.name for p in _RANGED])
+def test_stated_ranges_are_enforced(p: Any) -> None:
+    """A value just beyond each stated bound is a one-line ConfigError naming the key;
+    the default (or the presets' value) is within the range."""
+    section, key = p.name.split(".")
+    default = p.default
+    integer = isinstance(default, int) and not isinstance(default, bool)
+    if section == "sensor":
+        integer = key == "n_rays"
+        default = None
+    for v in _outside(p.range, integer) or []:
+        value: float | int = int(v) if integer else v
+        with pytest.raises(ConfigError) as err:
+            from_dict({section: {key: value}})
+        assert err.value.field == p.name, (value, str(err.value))
+        assert "\n" not in str(err.value)
+    if isinstance(default, int | float) and not isinstance(default, bool):
+        assert _inside(p.range, float(default)), (p.name, default)
+
+
+def _range_params(cfg: Any) -> str:
+    S = np.asarray(build_model(cfg).S, dtype=float)
+    return json.dumps(range_params(cfg, S, float(cfg.sampling.dt_control)), sort_keys=True)
+
+
+def test_range_observer_keys_reach_the_controller() -> None:
+    """Every [range_observer] key changes the echo-sounder path's constants (with an
+    AHRS or, for the no-AHRS pitch noise, without)."""
+    with_ahrs = default_config()
+    without = dataclasses.replace(with_ahrs, sensor=Sensor(ahrs=False))
+    for f in dataclasses.fields(with_ahrs.range_observer):
+        v = getattr(with_ahrs.range_observer, f.name)
+        new = (not v) if isinstance(v, bool) else (0.5 * v if v else 0.1)
+        assert any(_range_params(dataclasses.replace(cfg, range_observer=dataclasses.replace(
+            cfg.range_observer, **{f.name: new}))) != _range_params(cfg)
+            for cfg in (with_ahrs, without)), f.name
+
+
+#: A value of each [sensor] key unlike every preset's.
+_SENSOR_BUMP = dict(mount_deg=5.0, beam_deg=20.0, n_rays=1, min_range_m=0.9,
+                    max_range_m=30.0, rate_hz=2.0, sound_speed_mps=1400.0,
+                    processing_delay_s=0.3, noise_m=0.2, noise_rel=0.01, dropout_prob=0.2,
+                    no_return="max_range", outlier_prob=0.1, outlier_m=4.0, sidelobe_deg=20.0,
+                    sidelobe_incidence_deg=30.0, pitch_noise_deg=3.0, pitch_bias_deg=5.0,
+                    depth_noise_m=0.3, depth_rate_hz=2.0, ahrs=False)
+
+
+def test_sensor_keys_reach_the_controller_or_are_marked() -> None:
+    """The [sensor] keys marked SCENARIO in the table are exactly those that change no
+    constant of the controller, on every preset (issue 20: seven of them)."""
+    keys = [f.name for f in dataclasses.fields(Sensor) if f.name != "preset"]
+    assert set(_SENSOR_BUMP) == set(keys)
+    base = load_config("real_seabed")
+    reaches = set()
+    for preset in ("imagenex852", "ping2", "psa916"):
+        b = dataclasses.replace(base, sensor=Sensor(preset=preset))
+        ref = _range_params(b)
+        for k in keys:
+            c = dataclasses.replace(base, sensor=Sensor(preset=preset, **{k: _SENSOR_BUMP[k]}))
+            if _range_params(c) != ref:
+                reaches.add(k)
+    scenario = {p.name.split(".")[1] for p in PARAMETERS if p.kind is Kind.SCENARIO}
+    assert scenario == set(keys) - reaches
+    assert len(scenario) == 7
+
+
+def test_constants_are_the_controllers(default_design: Any) -> None:
+    """The compiled-in constants are the table's: in the generated C and in the modules
+    that compute the controller's parameters."""
+    c = (ROOT / "generated" / "bf_controller.c").read_text() + \
+        (ROOT / "generated" / "bf_controller.h").read_text()
+
+    def macro(name: str) -> float:
+        m = re.search(rf"#define {name} (?:BF_R\()?([-0-9.e+]+)", c)
+        assert m, name
+        return float(m[1])
+
+    assert macro("BF_THETA_EST_MAX") == pytest.approx(math.radians(constant("THETA_EST_MAX_DEG")),
+                                                      rel=1e-15)
+    for name in ("DEPTH_MAX", "STATE_MAX", "RECENTER_M", "ALT_AGE_CAP", "P_MIN"):
+        assert macro(f"BF_{name}") == constant(name), name
+    assert macro("BF_HIST") <= constant("HIST_MAX")
+    p = controller_params_module.controller_params(default_design)
+    cfg = default_design.cfg
+    K = cfg.gains.K
+    theta_env = math.radians(cfg.limits.theta_max_deg - cfg.safety.pitch_margin_deg)
+    assert cfg.safety.depth_error_max is None
+    assert p["e_max"] == pytest.approx(
+        constant("DEPTH_ERROR_GLIDE_FRACTION") * theta_env * abs(K[2]) / abs(K[0]), rel=1e-15)
+    r = p["range"]
+    incidence = from_config(cfg).echo.sidelobe_incidence_deg
+    assert r["lobe_reach"] == pytest.approx(
+        math.radians(incidence) + constant("LOBE_REACH_SIGMAS") * r["sigma_pitch"], rel=1e-15)
+    assert range_observer.P_MIN == constant("P_MIN")
+    # the C comments come from the table
+    assert "deeper than any AUV rating" in c_comment("BF_DEPTH_MAX")
+    with pytest.raises(KeyError):
+        c_comment("BF_NO_SUCH_MACRO")
+
+
+def test_tracker_switch_and_the_old_zero() -> None:
+    """``range_observer.tracker`` is the switch; the old ``tracker_slope_noise = 0``
+    reads as ``tracker = false``; ``tracker = true`` with a zero noise is an error."""
+    assert default_config().range_observer.tracker
+    assert not load_config("paper_sinusoid").range_observer.tracker
+    old = from_dict({"range_observer": {"tracker_slope_noise": 0.0}})
+    assert not old.range_observer.tracker
+    assert not json.loads(_range_params(old))["tracker"]
+    assert json.loads(_range_params(default_config()))["tracker"]
+    with pytest.raises(ConfigError, match="tracker = false") as err:
+        from_dict({"range_observer": {"tracker_slope_noise": 0.0, "tracker": True}})
+    assert err.value.field == "range_observer.tracker_slope_noise"
+    with pytest.raises(ConfigError) as err:
+        from_dict({"range_observer": {"tracker": 0}})
+    assert err.value.field == "range_observer.tracker"
