@@ -85,7 +85,7 @@ def random_cuts(seeds: tuple[int, ...], count: int = 16) -> list[tuple[int, Any]
     return [(seed, sb) for seed in seeds for sb in random_transects(grid, count, 600.0, seed)]
 
 
-def cut_name(seed: int, sb: Any) -> str:
+def cut_name(seed: int | None, sb: Any) -> str:
     """The table's name of a cut: its seed and its index (``s1001/cut3``)."""
     return f"s{seed}/{sb.name}"
 

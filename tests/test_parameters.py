@@ -158,14 +158,14 @@ def test_range_observer_keys_reach_the_controller() -> None:
     without = dataclasses.replace(with_ahrs, sensor=Sensor(ahrs=False))
     for f in dataclasses.fields(with_ahrs.range_observer):
         v = getattr(with_ahrs.range_observer, f.name)
-        new = (not v) if isinstance(v, bool) else (0.5 * v if v else 0.1)
+        new: Any = (not v) if isinstance(v, bool) else (0.5 * v if v else 0.1)
         assert any(_range_params(dataclasses.replace(cfg, range_observer=dataclasses.replace(
             cfg.range_observer, **{f.name: new}))) != _range_params(cfg)
             for cfg in (with_ahrs, without)), f.name
 
 
 #: A value of each [sensor] key unlike every preset's.
-_SENSOR_BUMP = dict(mount_deg=5.0, beam_deg=20.0, n_rays=1, min_range_m=0.9,
+_SENSOR_BUMP: dict[str, Any] = dict(mount_deg=5.0, beam_deg=20.0, n_rays=1, min_range_m=0.9,
                     max_range_m=30.0, rate_hz=2.0, sound_speed_mps=1400.0,
                     processing_delay_s=0.3, noise_m=0.2, noise_rel=0.01, dropout_prob=0.2,
                     no_return="max_range", outlier_prob=0.1, outlier_m=4.0, sidelobe_deg=20.0,
