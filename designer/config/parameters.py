@@ -407,8 +407,8 @@ def _fmt(value: Any) -> str:
     if isinstance(value, StrEnum):
         return str(value.value)
     if isinstance(value, float):
-        if math.isfinite(value) and value == int(value) and abs(value) < 1e7:
-            return str(int(value)) if abs(value) >= 1e3 else f"{value:g}"
+        if math.isfinite(value) and value == int(value) and abs(value) < 2.0 ** 53:
+            return str(int(value))
         return f"{value:g}"
     if isinstance(value, tuple):
         return "[" + ", ".join(_fmt(v) for v in value) + "]"
@@ -445,8 +445,10 @@ def markdown() -> str:
             if p.range_note:
                 rng = f"{rng}; {p.range_note}" if rng else p.range_note
             c = f"`{p.c_name}`" if p.c_name else ""
-            out.append(f"| `{p.name}` | {p.unit} | {rng} | {_fmt(p.default)} | {p.meaning} "
-                       f"| {c} | `{p.test}` |")
+            default = ("the preset's" if p.name.startswith("sensor.") and p.default is None
+                       else _fmt(p.default))
+            cells = [f"`{p.name}`", p.unit, rng, default, p.meaning, c, f"`{p.test}`"]
+            out.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
         out.append("")
     return "\n".join(out)
 
