@@ -248,6 +248,17 @@ PARAMETERS: tuple[Parameter, ...] = (
     _c("safety.floor_m", "m", "> 0", "altitude deficit below h_d after which the measured "
        "deficit drives K", "tests/test_real_seabed.py::test_regulator_on_random_monterey_cuts",
        "BF_FLOOR_M"),
+    _c("safety.clearance_m", "m", "", "minimum altitude the clearance layer enforces "
+       "(none: 0.4 h_d; docs/clearance.md)",
+       "tests/test_clearance.py::test_barrier_raises_q_ref_and_full_pull_up_at_the_clearance",
+       note="in (0, mission.h_d)"),
+    _c("safety.slope_max", "-", "", "largest seabed slope ahead the clearance guarantee "
+       "covers (none: tan(theta_max / 2))",
+       "tests/test_clearance.py::test_pull_up_over_a_ramp_at_the_slope_bound_keeps_clearance",
+       note="in (0, tan limits.theta_max_deg)"),
+    _c("safety.latency_margin_s", "s", "[0, 5]", "how far the echo sounder's latency may be "
+       "off the design's while the clearance guarantee holds",
+       "tests/test_clearance.py::test_bad_clearance_config_is_exit_2"),
     # [sensor]: the instrument the design assumes; Kind.SCENARIO: the simulator's only
     _c("sensor.preset", "-", "ideal, imagenex852, ping2 or psa916", "the instrument; every "
        "other [sensor] key, when given, replaces the preset's value",
