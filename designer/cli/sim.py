@@ -33,6 +33,7 @@ from ..sim import (
     monte_carlo,
     sensors,
     simulate,
+    timed_sensors,
 )
 from ..sim.sixdof import SixDofParams
 
@@ -84,6 +85,35 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-ahrs", action="store_true",
                    help="the vehicle has no attitude sensor: the regulator uses its own pitch "
                    "estimate, the baselines get no tilt compensation")
+    g = p.add_argument_group(
+        "start and sensor timing/faults (the safety campaign's draws; python -m benchmarks.safety)")
+    g.add_argument("--altitude0", type=float, default=None, metavar="M",
+                   help="initial altitude above the seabed below the vehicle (m, > 0; instead "
+                   "of --z0)")
+    g.add_argument("--pitch0", type=float, default=None, metavar="DEG",
+                   help="initial pitch (deg, nose up, within +/-80; default 0)")
+    g.add_argument("--latency", type=float, default=None, metavar="S",
+                   help="the echo sounder's processing delay (s, >= 0), known to the design: "
+                   "replaces the preset's (the [sensor] processing_delay_s)")
+    g.add_argument("--latency-error", type=float, default=None, metavar="S",
+                   help="the instrument delivers its samples S seconds later (negative: "
+                   "earlier) than the design assumes (the plant's delay stays >= 0)")
+    g.add_argument("--ping-rate", type=float, default=None, metavar="HZ",
+                   help="the echo sounder pings at HZ instead of its rate (the design keeps "
+                   "its own; 1 / HZ a multiple of the control period)")
+    g.add_argument("--dropouts", type=float, default=None, metavar="P",
+                   help="fraction of pings that hear no echo (the instrument reports its "
+                   "no-return value), in [0, 1]")
+    g.add_argument("--dropout-burst", type=float, default=None, metavar="S",
+                   help="bursts of pings without echo, each S seconds long (> 0)")
+    g.add_argument("--burst-interval", type=float, default=None, metavar="S",
+                   help="mean interval between the bursts' starts (s, > 0; default 60)")
+    g.add_argument("--outliers", type=float, default=None, metavar="P",
+                   help="fraction of altimeter samples off by U(-size, size), in [0, 1]")
+    g.add_argument("--outlier-size", type=float, default=None, metavar="M",
+                   help="size of the --outliers (m, >= 0; default 10)")
+    g.add_argument("--current", type=float, default=None, metavar="M/S",
+                   help="constant vertical current (m/s, positive down, within +/-1)")
 
 
 def register(subparsers: Any) -> None:
@@ -118,10 +148,12 @@ def register(subparsers: Any) -> None:
     m.set_defaults(func=cmd_montecarlo)
 
 
-def with_sensor(cfg: Config, name: str | None, no_ahrs: bool = False) -> Config:
-    """``cfg`` with its ``[sensor]`` preset replaced by ``name`` (``None``: kept) and,
-    with ``no_ahrs``, no attitude sensor; validated (:class:`ConfigError` naming
-    ``--sensor``)."""
+def with_sensor(cfg: Config, name: str | None, no_ahrs: bool = False,
+                latency: float | None = None) -> Config:
+    """``cfg`` with its ``[sensor]`` preset replaced by ``name`` (``None``: kept), with
+    ``no_ahrs`` no attitude sensor, and with ``latency`` (s) the instrument's
+    processing delay; validated (:class:`ConfigError` naming ``--sensor`` or
+    ``--latency``)."""
     sec = cfg.sensor
     if name is not None:
         if name not in sensors.PRESETS:
@@ -130,6 +162,9 @@ def with_sensor(cfg: Config, name: str | None, no_ahrs: bool = False) -> Config:
         sec = dataclasses.replace(sec, preset=name)
     if no_ahrs:
         sec = dataclasses.replace(sec, ahrs=False)
+    if latency is not None:
+        _number("--latency", latency, 0.0, MAX_LATENCY_S)
+        sec = dataclasses.replace(sec, processing_delay_s=float(latency))
     out = dataclasses.replace(cfg, sensor=sec)
     sensors.from_config(out)
     return out
@@ -146,15 +181,86 @@ def _inputs(args: argparse.Namespace) -> tuple[Config, Seabed, SimOptions]:
     if not (math.isfinite(t_final) and t_final > 0):
         raise ConfigError("--t-final", f"must be a positive number of seconds, got {t_final!r}")
     scenario = Scenario.from_config(cfg) if getattr(args, "disturbances", False) else Scenario()
-    cfg = with_sensor(cfg, getattr(args, "sensor", None), bool(getattr(args, "no_ahrs", False)))
+    scenario = _scenario_options(args, scenario)
+    cfg = with_sensor(cfg, getattr(args, "sensor", None), bool(getattr(args, "no_ahrs", False)),
+                      getattr(args, "latency", None))
     sensor = sensors.from_config(cfg)  # the plant's instrument is the design's
+    _check_timing(sensor, scenario, cfg.sampling.dt_control)
+    z0, theta0 = _start(args, seabed)
     opts = SimOptions(t_final=t_final, t_ss=getattr(args, "t_ss", None),
-                      z0=getattr(args, "z0", None), scenario=scenario, sensor=sensor,
+                      z0=z0, theta0=theta0, scenario=scenario, sensor=sensor,
                       seed=int(getattr(args, "seed", 0) or 0),
                       plant=Plant.parse(_plant_name(args).removesuffix("-paper")),
                       sixdof=SixDofParams.paper_assumptions()
                       if _plant_name(args) == "6dof-paper" else None)
     return cfg, seabed, opts
+
+
+#: Bounds of the timing options (s): a known latency, and the error of an unknown one.
+MAX_LATENCY_S = 2.0
+#: Bound of ``--current`` (m/s): a vertical current faster than this is not a current.
+MAX_CURRENT_MPS = 1.0
+
+
+def _number(option: str, value: Any, lo: float, hi: float, *, open_lo: bool = False) -> float:
+    """``value`` as a finite float in ``[lo, hi]`` (``(lo, hi]`` with ``open_lo``), else
+    :class:`ConfigError` naming ``option``."""
+    v = float(value)
+    if not (math.isfinite(v) and (v > lo if open_lo else v >= lo) and v <= hi):
+        raise ConfigError(option, f"must be in {'(' if open_lo else '['}{lo:g}, {hi:g}], "
+                          f"got {value!r}")
+    return v
+
+
+def _scenario_options(args: argparse.Namespace, scn: Scenario) -> Scenario:
+    """``scn`` with the timing and fault options given on the command line (validated,
+    each error naming its option)."""
+    kw: dict[str, float] = {}
+    rate = getattr(args, "ping_rate", None)
+    if rate is not None:
+        kw["ping_rate_hz"] = _number("--ping-rate", rate, 0.0, 1000.0, open_lo=True)
+    err = getattr(args, "latency_error", None)
+    if err is not None:
+        kw["latency_error_s"] = _number("--latency-error", err, -MAX_LATENCY_S, MAX_LATENCY_S)
+    for option, attr, key, lo, hi, open_lo in (
+            ("--dropouts", "dropouts", "echo_loss_prob", 0.0, 1.0, False),
+            ("--dropout-burst", "dropout_burst", "burst_s", 0.0, 3600.0, True),
+            ("--burst-interval", "burst_interval", "burst_every_s", 0.0, 1e6, True),
+            ("--outliers", "outliers", "outlier_prob", 0.0, 1.0, False),
+            ("--outlier-size", "outlier_size", "outlier_size", 0.0, 1000.0, False),
+            ("--current", "current", "current_mean", -MAX_CURRENT_MPS, MAX_CURRENT_MPS, False)):
+        v = getattr(args, attr, None)
+        if v is not None:
+            kw[key] = _number(option, v, lo, hi, open_lo=open_lo)
+    if "outlier_prob" in kw and "outlier_size" not in kw:
+        kw["outlier_size"] = 10.0
+    if "burst_every_s" in kw and "burst_s" not in kw:
+        raise ConfigError("--burst-interval", "needs --dropout-burst")
+    return dataclasses.replace(scn, **kw)
+
+
+def _check_timing(sensor: sensors.Sensors, scn: Scenario, dt_control: float) -> None:
+    """The plant's ping rate and latency are possible (errors naming the option)."""
+    options = {"scenario.ping_rate_hz": "--ping-rate", "scenario.latency_error_s": "--latency-error"}
+    try:
+        timed_sensors(sensor, scn, dt_control)
+    except ConfigError as exc:
+        if exc.field not in options:
+            raise
+        raise ConfigError(options[exc.field], exc.why) from None
+
+
+def _start(args: argparse.Namespace, seabed: Seabed) -> tuple[float | None, float]:
+    """Initial depth (``--z0`` or ``--altitude0``; ``None``: the default) and pitch (rad)."""
+    z0 = getattr(args, "z0", None)
+    h0 = getattr(args, "altitude0", None)
+    if h0 is not None:
+        if z0 is not None:
+            raise ConfigError("--altitude0", "give --z0 or --altitude0, not both")
+        z0 = float(seabed.depth_at(0.0)) - _number("--altitude0", h0, 0.0, 1e4, open_lo=True)
+    pitch = getattr(args, "pitch0", None)
+    theta0 = 0.0 if pitch is None else math.radians(_number("--pitch0", pitch, -80.0, 80.0))
+    return z0, theta0
 
 
 def _plant_name(args: argparse.Namespace) -> str:

@@ -104,7 +104,7 @@ from .montecarlo import (
     perturbed_vehicles,
 )
 from .run import simulate
-from .runspec import RunSpec, build_spec
+from .runspec import RunSpec, build_spec, timed_sensors
 from .scenario import (
     BACKENDS,
     CONTROLLERS,
@@ -127,5 +127,5 @@ __all__ = [
     "core_source", "default_initial_depth", "finish_metrics", "make_controller", "monte_carlo",
     "perturbed_vehicles", "run_c", "run_python", "simulate", "sixdof_rhs_c",
     "SENSOR_PRESETS", "Ahrs", "DepthSensor", "EchoSounder", "NoReturn", "Sensors",
-    "sounder_cast_c",
+    "sounder_cast_c", "timed_sensors",
 ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -44,6 +45,56 @@ def _measurement_arrays(scn: Scenario, rng: np.random.Generator, n_ctrl: int,
     na = np.where(u_out < scn.outlier_prob, na + out_val, na)
     na = np.where(u_drop < scn.dropout_prob, np.nan, na)
     return np.ascontiguousarray(nd), np.ascontiguousarray(na)
+
+
+def timed_sensors(sensors: sns.Sensors, scn: Scenario, dt_control: float) -> sns.Sensors:
+    """The plant's instrument with the scenario's ping rate and latency error.
+
+    Raises
+    ------
+    ConfigError
+        ``scenario.ping_rate_hz`` when its period is not a multiple of the control
+        period; ``scenario.latency_error_s`` when the plant's processing delay would
+        be negative.
+    """
+    echo = sensors.echo
+    if scn.ping_rate_hz > 0.0:
+        r = 1.0 / (scn.ping_rate_hz * dt_control)
+        if round(r) < 1 or abs(r - round(r)) > 1e-6 * max(r, 1.0):
+            raise ConfigError("scenario.ping_rate_hz", f"the ping period 1 / {scn.ping_rate_hz:g} "
+                              f"Hz must be a multiple of the control period {dt_control:g} s")
+        echo = dataclasses.replace(echo, rate_hz=float(scn.ping_rate_hz))
+    if scn.latency_error_s != 0.0:
+        delay = echo.processing_delay_s + float(scn.latency_error_s)
+        if delay < 0.0:
+            raise ConfigError("scenario.latency_error_s", f"{scn.latency_error_s:g} s makes the "
+                              f"instrument's delay negative (it is {echo.processing_delay_s:g} s)")
+        echo = dataclasses.replace(echo, processing_delay_s=delay)
+    if echo is sensors.echo:
+        return sensors
+    return dataclasses.replace(sensors, echo=echo)
+
+
+def _lose_echoes(ping: np.ndarray, scn: Scenario, rng: np.random.Generator,
+                 period: float) -> None:
+    """Mark the pings that hear no echo (``echo_loss_prob``, the bursts) in place.
+
+    A lost ping has its dropout uniform (column 1 of :func:`.sensors.draw_ping_randoms`)
+    set to -1, below any dropout probability, so both back ends report the
+    instrument's no-return value for it. Drawn last (after every other input), and
+    only when the scenario has losses, so other runs keep their random numbers.
+    """
+    n = ping.shape[0]
+    if scn.echo_loss_prob > 0.0:
+        ping[rng.uniform(0.0, 1.0, n) < scn.echo_loss_prob, 1] = -1.0
+    if scn.burst_s > 0.0:
+        t_ping = np.arange(n) * period
+        t, t_end = 0.0, n * period
+        while True:
+            t += float(rng.exponential(scn.burst_every_s))
+            if t >= t_end:
+                break
+            ping[(t_ping >= t) & (t_ping < t + scn.burst_s), 1] = -1.0
 
 
 def _ratio(name: str, big: float, small: float, what: str) -> int:
@@ -118,7 +169,7 @@ def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions
             raise ConfigError("log_dt", f"must be > 0, got {o.log_dt!r}")
         log_every = max(1, int(round(o.log_dt / s.dt_control)))
     designed_for = sns.from_config(cfg)  # the instrument the controller is built for
-    sensors = flown_sensors(cfg, o)
+    sensors = timed_sensors(flown_sensors(cfg, o), o.scenario, s.dt_control)
     sn = sns.pack(sensors, s.dt_control, s.dt_altimeter)
     if designed_for.echo.vertical:
         sn["reg_range"] = 0.0  # firmware built for an ideal altimeter calls bf_step
@@ -127,6 +178,7 @@ def build_spec(cfg: Config, seabed: Seabed, controller: str, options: SimOptions
     dist = _dist_signals(o.scenario, rng)
     nd, na = _measurement_arrays(o.scenario, rng, n_ctrl, n_alt)
     ping, pitch_add, depth_noise = sns.draw_ping_randoms(sensors, rng, na.shape[0], n_ctrl)
+    _lose_echoes(ping, o.scenario, rng, n_alt * s.dt_control)
     if sensors.depth.noise_m > 0.0:
         nd = np.ascontiguousarray(nd + depth_noise)
     if seabed.analytic == "sinusoid":

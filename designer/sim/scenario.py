@@ -20,6 +20,10 @@ BACKENDS = ("auto", "c", "python")
 #: Paper's initial depth for the real seabed (design notes, item 11).
 PAPER_Z0 = 30.0
 
+#: Largest latency error a scenario may give (s): beyond the 1 s the safety campaign
+#: covers (issue 19), with room; the echo sounder's ring buffer bounds it anyway.
+MAX_LATENCY_ERROR_S = 5.0
+
 
 class SimulationError(RuntimeError):
     """The simulation could not be run (no C compiler, missing controller, ...): exit 1."""
@@ -76,6 +80,27 @@ class Scenario:
     outlier_prob, outlier_size : float
         Probability that an altimeter sample is an outlier, and its size: the
         sample is off by ``U(-outlier_size, outlier_size)`` m.
+    ping_rate_hz : float
+        The echo sounder pings at this rate (Hz) instead of its own; ``1 /
+        ping_rate_hz`` must be a multiple of the control period. 0: the
+        instrument's rate. The design keeps the rate it assumes.
+    latency_error_s : float
+        The instrument delivers its samples this much later (s; negative:
+        earlier) than the design assumes: the plant's processing delay is the
+        configured one plus this, and must stay >= 0.
+    echo_loss_prob : float
+        Probability that a ping hears no echo, on top of the instrument's own
+        dropouts: the instrument reports its no-return value (0, its maximum
+        range or NaN, :class:`~.sensors.NoReturn`), not NaN as ``dropout_prob``.
+    burst_s, burst_every_s : float
+        Bursts of lost echoes (no-return value, as ``echo_loss_prob``): each
+        lasts ``burst_s`` seconds; they start at the events of a Poisson
+        process of mean interval ``burst_every_s`` seconds (> 0). ``burst_s =
+        0``: none.
+
+    The lost echoes and the bursts are drawn after every other random input of
+    the run, so a run without them is the same, bit for bit, as before they
+    existed.
     """
 
     noise_depth: float = 0.0
@@ -87,6 +112,11 @@ class Scenario:
     dropout_prob: float = 0.0
     outlier_prob: float = 0.0
     outlier_size: float = 3.0
+    ping_rate_hz: float = 0.0
+    latency_error_s: float = 0.0
+    echo_loss_prob: float = 0.0
+    burst_s: float = 0.0
+    burst_every_s: float = 60.0
 
     @classmethod
     def from_config(cls, cfg: Config) -> Scenario:
@@ -103,11 +133,16 @@ class Scenario:
             v = getattr(self, f.name)
             if not isinstance(v, int | float) or not math.isfinite(v):
                 raise ConfigError(f"scenario.{f.name}", f"must be a finite number, got {v!r}")
-            if f.name != "current_mean" and v < 0:
+            if f.name not in ("current_mean", "latency_error_s") and v < 0:
                 raise ConfigError(f"scenario.{f.name}", f"must be >= 0, got {v:g}")
-        for name in ("dropout_prob", "outlier_prob"):
+        for name in ("dropout_prob", "outlier_prob", "echo_loss_prob"):
             if getattr(self, name) > 1.0:
                 raise ConfigError(f"scenario.{name}", "is a probability, must be <= 1")
+        if not self.burst_every_s > 0.0:
+            raise ConfigError("scenario.burst_every_s", f"must be > 0, got {self.burst_every_s:g}")
+        if abs(self.latency_error_s) > MAX_LATENCY_ERROR_S:
+            raise ConfigError("scenario.latency_error_s", f"must be within +/-"
+                              f"{MAX_LATENCY_ERROR_S:g} s, got {self.latency_error_s:g}")
 
 
 @dataclass(frozen=True)
