@@ -15,7 +15,7 @@ import dataclasses
 import json
 import math
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..config import DEFAULT_SENSOR, Config, ConfigError, load_config, shipped_examples
@@ -261,6 +261,31 @@ def _start(args: argparse.Namespace, seabed: Seabed) -> tuple[float | None, floa
     pitch = getattr(args, "pitch0", None)
     theta0 = 0.0 if pitch is None else math.radians(_number("--pitch0", pitch, -80.0, 80.0))
     return z0, theta0
+
+
+def simulate_inputs(argv: Sequence[str]) -> tuple[Config, Seabed, SimOptions, str]:
+    """What ``bottomfollow simulate ARGV`` runs: the configuration (with its sensor),
+    the seabed, the run options and the controller, through the command's own parser
+    and :func:`_inputs` (so a campaign that builds its runs here replays exactly
+    from the command line).
+
+    Raises
+    ------
+    ConfigError
+        Bad arguments (naming the option).
+    """
+    parser = _ArgParser(prog="bottomfollow")
+    register(parser.add_subparsers(dest="command", required=True, parser_class=_ArgParser))
+    args = parser.parse_args(["simulate", *argv])
+    cfg, seabed, opts = _inputs(args)
+    return cfg, seabed, opts, str(args.controller)
+
+
+class _ArgParser(argparse.ArgumentParser):
+    """A parser that raises :class:`ConfigError` instead of exiting."""
+
+    def error(self, message: str) -> Any:
+        raise ConfigError("arguments", message)
 
 
 def _plant_name(args: argparse.Namespace) -> str:

@@ -24,7 +24,7 @@ from .catalogue import (
     portsmouth_transect,
 )
 from .fourier import FourierFit, fourier_fit
-from .grid import Grid, cut_transect, load_grid, random_transects
+from .grid import Grid, cut_transect, load_grid, random_cuts, random_transects
 from .io import load_csv
 from .profile import (
     SINUSOID_AMPLITUDE_M,
@@ -62,6 +62,7 @@ __all__ = [
     "monterey_canyon_transect",
     "monterey_flank_transect",
     "portsmouth_transect",
+    "random_cuts",
     "random_transects",
     "resolve_seabed",
     "sinusoid",

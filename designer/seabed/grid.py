@@ -424,8 +424,18 @@ def random_transects(grid: Grid, count: int, length_m: float, seed: int,
     list of Seabed
         Up to ``count`` transects, in the order drawn.
     """
+    return [sb for _, _, sb in random_cuts(grid, count, length_m, seed, max_slope_deg,
+                                           spacing_m, prefix)]
+
+
+def random_cuts(grid: Grid, count: int, length_m: float, seed: int,
+                max_slope_deg: float = 25.0, spacing_m: float = 1.0,
+                prefix: str = "cut") -> list[tuple[FloatArray, FloatArray, Seabed]]:
+    """:func:`random_transects` with each transect's end points (grid-local metres):
+    ``(start_xy, end_xy, seabed)``, so that a cut can be named and replayed
+    (``GRID.npz:X0,Y0:X1,Y1`` on the command line)."""
     rng = np.random.default_rng(seed)
-    out: list[Seabed] = []
+    out: list[tuple[FloatArray, FloatArray, Seabed]] = []
     step = max(1, int(round(10.0 / spacing_m)))
     for _ in range(50 * count):
         if len(out) == count:
@@ -442,5 +452,5 @@ def random_transects(grid: Grid, count: int, length_m: float, seed: int,
         z = sb.depth[::step]
         slope = math.degrees(math.atan(float(np.max(np.abs(np.diff(z)))) / (step * spacing_m)))
         if slope <= max_slope_deg:
-            out.append(sb)
+            out.append((p0, p1, sb))
     return out

@@ -13,7 +13,7 @@ from .catalogue import (
     portsmouth_transect,
 )
 from .families import FAMILY_NAMES, family_seabed
-from .grid import cut_transect, load_grid
+from .grid import Grid, cut_transect, load_grid
 from .io import load_csv
 from .profile import (
     Seabed,
@@ -78,6 +78,28 @@ def resolve_seabed(spec: str) -> Seabed:
     return load_csv(key)
 
 
+#: Grids loaded by :func:`_grid`, by (resolved path, modification time, size): a
+#: campaign cuts hundreds of transects from the same three files. A :class:`Grid` is
+#: immutable (read-only arrays), so sharing one is safe.
+_GRIDS: dict[tuple[str, int, int], Grid] = {}
+#: Grids kept at most.
+GRID_CACHE = 8
+
+
+def _grid(path: Path) -> Grid:
+    """:func:`load_grid`, remembered while the file is unchanged."""
+    try:
+        st = path.stat()
+    except OSError:
+        return load_grid(path)  # its message names the file
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _GRIDS:
+        if len(_GRIDS) >= GRID_CACHE:
+            _GRIDS.pop(next(iter(_GRIDS)))  # the oldest
+        _GRIDS[key] = load_grid(path)
+    return _GRIDS[key]
+
+
 def _grid_cut(spec: str) -> Seabed:
     """``GRID.npz:X0,Y0:X1,Y1`` -> the 1 m bilinear transect (see :func:`resolve_seabed`)."""
     path_text, _, rest = spec.rpartition(".npz:")
@@ -98,6 +120,6 @@ def _grid_cut(spec: str) -> Seabed:
                               ) from None
     if not path.exists() and len(path.parts) == 1:
         path = bathymetry_dir() / path
-    grid = load_grid(path)
+    grid = _grid(path)
     name = f"{path.stem}:{parts[0]}:{parts[1]}"
     return cut_transect(grid, points[0], points[1], 1.0, name=name)

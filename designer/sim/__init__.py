@@ -81,9 +81,10 @@ Modules, from the bottom up: :mod:`.sixdof` (the 6-DOF parameters),
 models), :mod:`.scenario` (options), :mod:`.runspec`, :mod:`.metrics`,
 :mod:`.plants` and :mod:`.loop` (the Python back end), :mod:`.core` (the C back
 end, sources in ``csrc/``), :mod:`.controllers`, :mod:`.run` (:func:`simulate`),
-:mod:`.dask` and :mod:`.montecarlo`.
+:mod:`.dask`, :mod:`.montecarlo` and :mod:`.campaign` (the safety campaign's runs).
 """
 
+from .campaign import campaign_worker, clearance_figures, run_figures
 from .controllers import ControllerSetup, make_controller
 from .core import (
     build_core,
@@ -127,5 +128,5 @@ __all__ = [
     "core_source", "default_initial_depth", "finish_metrics", "make_controller", "monte_carlo",
     "perturbed_vehicles", "run_c", "run_python", "simulate", "sixdof_rhs_c",
     "SENSOR_PRESETS", "Ahrs", "DepthSensor", "EchoSounder", "NoReturn", "Sensors",
-    "sounder_cast_c", "timed_sensors",
+    "sounder_cast_c", "timed_sensors", "campaign_worker", "clearance_figures", "run_figures",
 ]

@@ -86,12 +86,15 @@ def check_dask_address(address: Any) -> str:
 
 
 def _run_dask(address: str, make_tasks: Callable[[int], list[tuple[Any, ...]]], runs: int,
-              tick: Callable[[int], None]) -> tuple[dict[int, dict[str, Any]], int]:
+              tick: Callable[[int], None],
+              worker: Callable[[tuple[Any, ...]], list[tuple[int, dict[str, Any]]]]
+              = _mc_dask_worker) -> tuple[dict[int, dict[str, Any]], int]:
     """Run the Monte Carlo on the dask scheduler at ``address``.
 
-    ``make_tasks(n_workers)`` gives the :func:`_mc_dask_worker` tasks, chunked
-    for the cluster's worker count. Returns the metrics by run index and the
-    number of dask workers.
+    ``make_tasks(n_workers)`` gives the ``worker`` tasks (default
+    :func:`_mc_dask_worker`; the safety campaign's is
+    :func:`.campaign.campaign_worker`), chunked for the cluster's worker count.
+    Returns the metrics by run index and the number of dask workers.
     """
     import importlib.util
 
@@ -120,7 +123,7 @@ def _run_dask(address: str, make_tasks: Callable[[int], list[tuple[Any, ...]]], 
             raise SimulationError(f"{len(cannot)} of the dask workers at {address} cannot import "
                                   f"the designer package (e.g. {cannot[0]}); install bottomfollow "
                                   "on every worker")
-        futures = [client.submit(_mc_dask_worker, task, pure=False)
+        futures = [client.submit(worker, task, pure=False)
                    for task in make_tasks(n_workers)]
         done = as_completed(futures, loop=client.loop)
         checked = no_workers_since = time.monotonic()
