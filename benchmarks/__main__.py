@@ -16,14 +16,18 @@ Runs, in order:
    design`` in fresh processes (:mod:`benchmarks.cli_timing`);
 6. (full run only) the stability and echo-loop stages on one BLAS thread and
    on all cores, idle and beside busy processes (:mod:`benchmarks.blas_threads`),
-   and ``bottomfollow tune`` on the Portsmouth survey (:mod:`benchmarks.tune_timing`).
+   and ``bottomfollow tune`` on the Portsmouth survey (:mod:`benchmarks.tune_timing`);
+7. the safety campaign of the echo-sounder path (:mod:`benchmarks.safety`;
+   also ``benchmarks/results/safety.{json,md}``, ``safety_quick.*`` with ``--quick``,
+   where its checks are reported without a target: 33 draws are no verdict).
 
 Writes ``benchmarks/results/results.json`` (every figure, the raw data and
 the machine), ``benchmarks/results/results.md`` (the table) and
 ``benchmarks/results/design_timing.json`` (as ``python -m
 benchmarks.design_timing``), and prints the table. ``--quick`` (CI, seconds):
 N = 1 only, a coarse grid sweep, short C runs with gcc only, a 4-run
-Monte Carlo extrapolated to 100 runs, and 3 repeats of each CLI start-up.
+Monte Carlo extrapolated to 100 runs, 3 repeats of each CLI start-up and
+the quick safety campaign (33 draws).
 A benchmark that raises becomes a ``CRASHED`` row (with the traceback on
 stderr) and the others still run. Exit status 0 whatever the figures (they
 are reported, not asserted) unless ``--strict`` is given, then 1 if a target
@@ -48,6 +52,7 @@ from benchmarks import (
     cli_timing,
     design_grid,
     design_timing,
+    safety,
     simulation,
     tune_timing,
 )
@@ -223,6 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quick:
         sections.append(_guarded("BLAS threads", blas_threads.run_section))
         sections.append(_guarded("tune", tune_timing.run_section))
+    sections.append(_guarded("safety", lambda: safety.section(args.quick, args.out)))
     wall = time.perf_counter() - t0
     js, md_path, md = write_results(sections, machine, args, wall, args.out)
     print(md)

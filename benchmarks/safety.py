@@ -52,7 +52,8 @@ else :data:`CLEARANCE_FRACTION` ``h_d``; the slope bound the configuration's
 bound ``h_d - clearance_m``.
 
 Writes ``benchmarks/results/safety.{json,md}`` (``safety_quick.*`` with
-``--quick``: :data:`QUICK_PER_FAMILY` runs per family, for CI) and prints the
+``--quick``: :data:`QUICK_PER_FAMILY` runs per family, for CI, and a known latency
+only the presets' own, so 6 regulator builds instead of 20) and prints the
 table. ``--dask ADDRESS`` runs the campaign on a dask.distributed cluster (the
 workers compile the core themselves). ``--readme README.md`` writes the table of
 the full campaign's results into the README between the markers
@@ -79,7 +80,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.common import RESULTS_DIR, machine_info, machine_line
+from benchmarks.common import RESULTS_DIR, Section, machine_info, machine_line, verdict
 from benchmarks.seeds import REPORT_SEEDS
 from bottomfollow.designer.cli.sim import simulate_inputs
 from bottomfollow.designer.config import Config, ConfigError
@@ -252,10 +253,13 @@ def _grid(name: str) -> Any:
     return _GRIDS[name]
 
 
-def draw_campaign(per_family: int, seed: int) -> list[Draw]:
+def draw_campaign(per_family: int, seed: int,
+                  known_latencies: tuple[float, ...] = KNOWN_LATENCIES_S) -> list[Draw]:
     """``per_family`` draws of every family (module docstring), seeded per family
     (``default_rng([seed, family index])``), so a family's draws do not depend on
-    the others'."""
+    the others'. ``known_latencies``: the latencies a design may be built for (each
+    a regulator build per preset and AHRS); empty: the presets' own only (``--quick``:
+    6 builds instead of 20)."""
     draws: list[Draw] = []
     lo, hi = (math.log(v) for v in ALTITUDE0_M)
     for fi, family in enumerate(FAMILIES):
@@ -266,7 +270,8 @@ def draw_campaign(per_family: int, seed: int) -> list[Draw]:
             preset_delay = SENSORS[sensor].echo.processing_delay_s
             latency: float | None
             if rng.random() < 0.5:  # known: the design is built for the instrument's latency
-                latency = KNOWN_LATENCIES_S[int(rng.integers(len(KNOWN_LATENCIES_S)))]
+                latency = known_latencies[int(rng.integers(len(known_latencies)))] \
+                    if known_latencies else None
                 error = 0.0
                 if latency == preset_delay:
                     latency = None
@@ -513,6 +518,8 @@ def summarise(prep: Prepared, results: dict[int, dict[str, Any]]) -> dict[str, A
     return {"records": records, "families": families, "worst": worst,
             "cpu_s_per_run": {c: float(np.mean([r[c]["cpu_s"] for r in records]))
                               for c in ("regulator", "simple")},
+            "cpu_s_runs": float(sum(r[c]["cpu_s"] for r in records
+                                    for c in ("regulator", "simple"))),
             "totals": {"runs": len(records), "contacts": contacts,
                        "contacts_simple": sum(f["contacts_simple"] for f in families.values()),
                        "within_bounds": sum(f["within_bounds"] for f in families.values()),
@@ -552,7 +559,10 @@ def markdown(payload: dict[str, Any]) -> str:
         f"(`bf_step_range`, C) and by `simple`; configuration `{CONFIG}`, seed "
         f"{payload['seed']}{' (--quick)' if payload['quick'] else ''}; "
         f"{payload['workers']} workers, {payload['wall_s']:.0f} s "
-        f"(designs {payload['design_s']:.0f} s); controller {payload['controller_state']}.",
+        f"(designs {payload['design_s']:.0f} s; the runs' processor time "
+        f"{s['cpu_s_runs']:.0f} s; load average at the start "
+        f"{payload['machine']['load_average_at_start']}); controller "
+        f"{payload['controller_state']}.",
         "",
         f"Guarantee bounds: clearance_m = {b['clearance_m']:g} m, slope "
         f"{b['slope_deg']:g} deg, step {b['step_m']:g} m ({b['source']}).",
@@ -595,7 +605,8 @@ def campaign(per_family: int, seed: int, workers: int, dask: str | None,
              progress: bool = True) -> dict[str, Any]:
     """Draw, prepare, fly and summarise; the JSON payload."""
     t0 = time.perf_counter()
-    draws = draw_campaign(per_family, seed)
+    quick = per_family < PER_FAMILY
+    draws = draw_campaign(per_family, seed, () if quick else KNOWN_LATENCIES_S)
     prep = prepare(draws)
     runs = 2 * len(draws)
     done = [0]
@@ -610,7 +621,6 @@ def campaign(per_family: int, seed: int, workers: int, dask: str | None,
     results, n_workers, t_design = run_campaign(prep, workers, dask, tick)
     summary = summarise(prep, results)
     wall = time.perf_counter() - t0
-    quick = per_family < PER_FAMILY
     rows = verdict_rows(summary, prep.bounds, quick, wall)
     cfg = next(iter(prep.configs.values()))
     return {"command": "python -m benchmarks.safety" + (" --quick" if quick else ""),
@@ -662,6 +672,23 @@ def update_readme(readme: Path, results: Path) -> None:
         raise ConfigError("--readme", f"{readme} has no {README_BEGIN!r} ... {README_END!r} block")
     block = f"{README_BEGIN}\n{markdown(payload)}{README_END}"
     readme.write_text(text[:a] + block + text[b + len(README_END):], encoding="utf-8")
+
+
+def section(quick: bool, out_dir: Path) -> Section:
+    """The campaign as a section of ``python -m benchmarks`` (its files written too)."""
+    payload = campaign(QUICK_PER_FAMILY if quick else PER_FAMILY, REPORT_SEEDS[0],
+                       os.cpu_count() or 1, None, progress=False)
+    js, md_path, _ = write(payload, out_dir)
+    sec = Section("safety")
+    for name, got, target, ok in payload["verdict_rows"]:
+        if quick:  # a few dozen draws are no verdict: reported, not a target
+            sec.add(f"{name} (quick campaign; target {target} on the full one)", got)
+        else:
+            sec.add(name, got, target, "" if ok is None else verdict(ok))
+    sec.data = {"verdict": payload["verdict"], "families": payload["summary"]["families"],
+                "worst": payload["summary"]["worst"]}
+    sec.notes.append(f"safety campaign ({payload['controller_state']}): {js}, {md_path}")
+    return sec
 
 
 def main(argv: list[str] | None = None) -> int:
