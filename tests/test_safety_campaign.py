@@ -164,11 +164,13 @@ def _log(alt: list[float], q: list[float], dt: float = 0.01) -> np.ndarray:
 def test_clearance_figures_oracle() -> None:
     q = [0.5, 0.5, 0.1, -0.5, 0.0, -0.5, 0.5, 0.2]
     f = clearance_figures(_log([1.0, 1.5, 2.5, 3.0, 2.2, 4.0, 5.0, 5.0], q), 2.0, 0.5)
-    assert f["clearance"] == pytest.approx(2.2)  # after it first reached 2 m; the 1 m start is not judged
+    # after it first reached 2 m; the 1 m start is not judged
+    assert f["clearance"] == pytest.approx(2.2)
     assert f["t_altitude_min"] == 0.0
     assert f["q_reversals_60s"] == 2  # +q_max -> -q_max -> +q_max
     assert clearance_figures(_log([1.0, 1.5], [0.0, 0.0]), 2.0, 0.5)["clearance"] is None
-    assert clearance_figures(_log([3.0, 2.5, 2.9], [0.0] * 3), 2.0, 0.5)["clearance"] == pytest.approx(2.5)
+    high = clearance_figures(_log([3.0, 2.5, 2.9], [0.0] * 3), 2.0, 0.5)
+    assert high["clearance"] == pytest.approx(2.5)
 
 
 @pytest.mark.parametrize(("spec", "inside"), [

@@ -241,7 +241,8 @@ def _scenario_options(args: argparse.Namespace, scn: Scenario) -> Scenario:
 
 def _check_timing(sensor: sensors.Sensors, scn: Scenario, dt_control: float) -> None:
     """The plant's ping rate and latency are possible (errors naming the option)."""
-    options = {"scenario.ping_rate_hz": "--ping-rate", "scenario.latency_error_s": "--latency-error"}
+    options = {"scenario.ping_rate_hz": "--ping-rate",
+               "scenario.latency_error_s": "--latency-error"}
     try:
         timed_sensors(sensor, scn, dt_control)
     except ConfigError as exc:
