@@ -46,10 +46,11 @@ with the command that replays each. The verdict (no contact; clearance at
 least ``clearance_m`` on every run within the bounds; item 5 on every family;
 the run count; the wall time) is computed from the runs.
 
-``clearance_m`` is the configuration's ``[safety] clearance_m`` when it has one,
-else :data:`CLEARANCE_FRACTION` ``h_d``; the slope bound the configuration's
-``[safety]`` slope bound when it has one, else :data:`DEFAULT_SLOPE_DEG`; the step
-bound ``h_d - clearance_m``.
+The bounds (:func:`guarantee_bounds`): with the controller's clearance layer, the
+design's ``clearance_m``, ``slope_max`` and ``largest_step_m`` (docs/clearance.md);
+before it, ``[safety] clearance_m`` when the configuration has one, else
+:data:`CLEARANCE_FRACTION` ``h_d``, a slope of :data:`DEFAULT_SLOPE_DEG` and a step of
+``h_d - clearance_m``.
 
 Writes ``benchmarks/results/safety.{json,md}`` (``safety_quick.*`` with
 ``--quick``: :data:`QUICK_PER_FAMILY` runs per family, for CI, and a known latency
@@ -140,7 +141,7 @@ TARGET_WALL_S = 600.0
 #: suggests 0.4 h_d: 2 m at h_d = 5 m, room for the 1.5 m boulders and sand waves
 #: while the capture and the seabed estimate settle).
 CLEARANCE_FRACTION = 0.4
-#: Slope bound of the guarantee when the configuration has none (deg): the steepest
+#: Slope bound of the guarantee before the clearance layer (deg): the steepest
 #: ramp the families draw, 15 deg inside the 45 deg pitch envelope.
 DEFAULT_SLOPE_DEG = 30.0
 #: Item 5: the regulator's lowest altitude may be this much below simple's (m).
@@ -314,30 +315,40 @@ class Bounds:
     source: str
 
 
+def _clearance_layer() -> Callable[[Config, float], dict[str, Any]] | None:
+    """The clearance layer's design figures (``designer.design.clearance``), when this
+    version of the package has the layer."""
+    try:
+        from bottomfollow.designer.design.clearance import clearance_params
+    except ImportError:
+        return None
+    fn: Callable[[Config, float], dict[str, Any]] = clearance_params
+    return fn
+
+
 def guarantee_bounds(cfg: Config) -> Bounds:
-    """The guarantee's figures from the configuration's ``[safety]`` section when it has
-    them (``clearance_m``; a slope bound, a field whose name starts ``slope``), else the
-    stated defaults :data:`CLEARANCE_FRACTION` ``h_d`` and :data:`DEFAULT_SLOPE_DEG`."""
-    sf = cfg.safety
+    """The guarantee's figures: with the clearance layer, the design's own
+    (``clearance_params``: ``clearance_m``, ``slope_max`` as an angle, ``largest_step_m``,
+    docs/clearance.md); without it, ``[safety] clearance_m`` when the configuration has
+    one, else :data:`CLEARANCE_FRACTION` ``h_d``, the slope :data:`DEFAULT_SLOPE_DEG`
+    and the step ``h_d - clearance_m``."""
+    layer = _clearance_layer()
+    if layer is not None:
+        cp = layer(cfg, float(cfg.sampling.dt_control))
+        return Bounds(float(cp["clearance_m"]), math.degrees(math.atan(float(cp["slope_max"]))),
+                      float(cp["largest_step_m"]),
+                      "the design's clearance layer: [safety] clearance_m and slope_max, "
+                      "design.json's largest_step_m")
     h_d = float(cfg.mission.h_d)
-    clearance = getattr(sf, "clearance_m", None)
-    slope_fields = [f.name for f in dataclasses.fields(sf) if f.name.startswith("slope")]
-    slope = getattr(sf, slope_fields[0]) if slope_fields else None
-    src = []
+    clearance = getattr(cfg.safety, "clearance_m", None)
     if clearance is None:
         clearance = CLEARANCE_FRACTION * h_d
-        src.append(f"clearance_m = {CLEARANCE_FRACTION:g} h_d (the campaign's default: the "
-                   "configuration has no [safety] clearance_m)")
+        src = (f"clearance_m = {CLEARANCE_FRACTION:g} h_d, the campaign's default (the "
+               "configuration has no [safety] clearance_m)")
     else:
-        src.append("clearance_m from [safety]")
-    if slope is None:
-        slope_deg = DEFAULT_SLOPE_DEG
-        src.append(f"slope bound {DEFAULT_SLOPE_DEG:g} deg (the campaign's default)")
-    else:
-        name = slope_fields[0]
-        slope_deg = float(slope) if name.endswith("deg") else math.degrees(math.atan(slope))
-        src.append(f"slope bound from [safety] {name}")
-    return Bounds(float(clearance), float(slope_deg), h_d - float(clearance), "; ".join(src))
+        src = "clearance_m from [safety]"
+    src += f"; slope bound {DEFAULT_SLOPE_DEG:g} deg and step h_d - clearance_m, the campaign's"
+    return Bounds(float(clearance), DEFAULT_SLOPE_DEG, h_d - float(clearance), src)
 
 
 def bound_excess(seabed: Seabed, x_end: float, bounds: Bounds) -> float:
@@ -595,10 +606,9 @@ def markdown(payload: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _controller_state(cfg: Config) -> str:
-    return ("with the clearance layer ([safety] clearance_m)"
-            if getattr(cfg.safety, "clearance_m", None) is not None
-            else "before the clearance layer (no [safety] clearance_m)")
+def _controller_state() -> str:
+    return ("with the clearance layer" if _clearance_layer() is not None
+            else "before the clearance layer")
 
 
 def campaign(per_family: int, seed: int, workers: int, dask: str | None,
@@ -622,12 +632,11 @@ def campaign(per_family: int, seed: int, workers: int, dask: str | None,
     summary = summarise(prep, results)
     wall = time.perf_counter() - t0
     rows = verdict_rows(summary, prep.bounds, quick, wall)
-    cfg = next(iter(prep.configs.values()))
     return {"command": "python -m benchmarks.safety" + (" --quick" if quick else ""),
             "seed": seed, "per_family": per_family, "quick": quick, "workers": n_workers,
             "backend": "dask" if dask else "processes", "dask_address": dask,
             "wall_s": wall, "design_s": t_design, "machine": machine_info(),
-            "controller_state": _controller_state(cfg),
+            "controller_state": _controller_state(),
             "bounds": dataclasses.asdict(prep.bounds), "summary": summary,
             "verdict_rows": rows, "verdict": all(ok is not False for *_, ok in rows)}
 

@@ -193,12 +193,14 @@ def test_bound_excess(spec: str, inside: bool) -> None:
     assert safety.bound_excess(resolve_seabed(spec), 10.0, b) <= 0.0
 
 
-def test_guarantee_bounds_default_without_a_clearance_layer() -> None:
+def test_guarantee_bounds() -> None:
     b = safety.guarantee_bounds(CFG)
-    if getattr(CFG.safety, "clearance_m", None) is None:
+    assert 0.0 < b.clearance_m < CFG.mission.h_d
+    assert 0.0 < b.slope_deg < CFG.limits.theta_max_deg
+    assert 0.0 < b.step_m < CFG.mission.h_d
+    if safety._clearance_layer() is None:
         assert b.clearance_m == pytest.approx(safety.CLEARANCE_FRACTION * CFG.mission.h_d)
         assert b.slope_deg == safety.DEFAULT_SLOPE_DEG and "default" in b.source
-    assert b.step_m == pytest.approx(CFG.mission.h_d - b.clearance_m)
 
 
 # ---------------------------------------------------------------- draws
