@@ -395,8 +395,9 @@ def prepare(draws: list[Draw]) -> Prepared:
     seabeds: list[Seabed] = []
     simple_params: np.ndarray | None = None
     bounds: Bounds | None = None
+    read: dict[Any, Config] = {}
     for d in draws:
-        cfg, sb, opts, _ = simulate_inputs(d.argv("regulator"))
+        cfg, sb, opts, _ = simulate_inputs(d.argv("regulator"), read)
         if bounds is None:
             bounds = guarantee_bounds(cfg)
         key = cfg.sensor

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import math
 import sys
@@ -170,8 +171,15 @@ def with_sensor(cfg: Config, name: str | None, no_ahrs: bool = False,
     return out
 
 
-def _inputs(args: argparse.Namespace) -> tuple[Config, Seabed, SimOptions]:
-    cfg = load_config(getattr(args, "config", None))
+def _inputs(args: argparse.Namespace, configs: dict[Any, Config] | None = None
+            ) -> tuple[Config, Seabed, SimOptions]:
+    name = getattr(args, "config", None)
+    if configs is None or name not in configs:
+        cfg = load_config(name)
+        if configs is not None:
+            configs[name] = cfg
+    else:
+        cfg = configs[name]
     controller = getattr(args, "controller", "regulator")
     if controller not in CONTROLLERS:
         raise ConfigError("controller", f"unknown controller {controller!r}; choose one of "
@@ -264,22 +272,32 @@ def _start(args: argparse.Namespace, seabed: Seabed) -> tuple[float | None, floa
     return z0, theta0
 
 
-def simulate_inputs(argv: Sequence[str]) -> tuple[Config, Seabed, SimOptions, str]:
+def simulate_inputs(argv: Sequence[str], configs: dict[Any, Config] | None = None
+                    ) -> tuple[Config, Seabed, SimOptions, str]:
     """What ``bottomfollow simulate ARGV`` runs: the configuration (with its sensor),
     the seabed, the run options and the controller, through the command's own parser
     and :func:`_inputs` (so a campaign that builds its runs here replays exactly
     from the command line).
+
+    ``configs``: configurations already read, by their CONFIG argument (a campaign
+    passes one dictionary for all its runs, so each file is read once); it is filled
+    with the ones read here.
 
     Raises
     ------
     ConfigError
         Bad arguments (naming the option).
     """
+    args = _simulate_parser().parse_args(["simulate", *argv])
+    cfg, seabed, opts = _inputs(args, configs)
+    return cfg, seabed, opts, str(args.controller)
+
+
+@functools.cache
+def _simulate_parser() -> argparse.ArgumentParser:
     parser = _ArgParser(prog="bottomfollow")
     register(parser.add_subparsers(dest="command", required=True, parser_class=_ArgParser))
-    args = parser.parse_args(["simulate", *argv])
-    cfg, seabed, opts = _inputs(args)
-    return cfg, seabed, opts, str(args.controller)
+    return parser
 
 
 class _ArgParser(argparse.ArgumentParser):
