@@ -88,33 +88,30 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    "estimate, the baselines get no tilt compensation")
     g = p.add_argument_group(
         "start and sensor timing/faults (the safety campaign's draws; python -m benchmarks.safety)")
-    g.add_argument("--altitude0", type=float, default=None, metavar="M",
-                   help="initial altitude above the seabed below the vehicle (m, > 0; instead "
-                   "of --z0)")
-    g.add_argument("--pitch0", type=float, default=None, metavar="DEG",
-                   help="initial pitch (deg, nose up, within +/-80; default 0)")
-    g.add_argument("--latency", type=float, default=None, metavar="S",
-                   help="the echo sounder's processing delay (s, >= 0), known to the design: "
-                   "replaces the preset's (the [sensor] processing_delay_s)")
-    g.add_argument("--latency-error", type=float, default=None, metavar="S",
-                   help="the instrument delivers its samples S seconds later (negative: "
-                   "earlier) than the design assumes (the plant's delay stays >= 0)")
-    g.add_argument("--ping-rate", type=float, default=None, metavar="HZ",
-                   help="the echo sounder pings at HZ instead of its rate (the design keeps "
-                   "its own; 1 / HZ a multiple of the control period)")
-    g.add_argument("--dropouts", type=float, default=None, metavar="P",
-                   help="fraction of pings that hear no echo (the instrument reports its "
-                   "no-return value), in [0, 1]")
-    g.add_argument("--dropout-burst", type=float, default=None, metavar="S",
-                   help="bursts of pings without echo, each S seconds long (> 0)")
-    g.add_argument("--burst-interval", type=float, default=None, metavar="S",
-                   help="mean interval between the bursts' starts (s, > 0; default 60)")
-    g.add_argument("--outliers", type=float, default=None, metavar="P",
-                   help="fraction of altimeter samples off by U(-size, size), in [0, 1]")
-    g.add_argument("--outlier-size", type=float, default=None, metavar="M",
-                   help="size of the --outliers (m, >= 0; default 10)")
-    g.add_argument("--current", type=float, default=None, metavar="M/S",
-                   help="constant vertical current (m/s, positive down, within +/-1)")
+    for flag, metavar, text in _TIMING_OPTIONS:
+        g.add_argument(flag, type=float, default=None, metavar=metavar, help=text)
+
+
+#: The start and the sensor's timing and faults (flag, metavar, help): all numbers,
+#: default ``None`` (not given); checked by :func:`_scenario_options` and :func:`_start`.
+_TIMING_OPTIONS = (
+    ("--altitude0", "M", "initial altitude above the seabed below the vehicle (m, > 0; "
+     "instead of --z0)"),
+    ("--pitch0", "DEG", "initial pitch (deg, nose up, within +/-80; default 0)"),
+    ("--latency", "S", "the echo sounder's processing delay (s, >= 0), known to the design: "
+     "replaces the preset's (the [sensor] processing_delay_s)"),
+    ("--latency-error", "S", "the instrument delivers its samples S seconds later (negative: "
+     "earlier) than the design assumes (the plant's delay stays >= 0)"),
+    ("--ping-rate", "HZ", "the echo sounder pings at HZ instead of its rate (the design keeps "
+     "its own; 1 / HZ a multiple of the control period)"),
+    ("--dropouts", "P", "fraction of pings that hear no echo (the instrument reports its "
+     "no-return value), in [0, 1]"),
+    ("--dropout-burst", "S", "bursts of pings without echo, each S seconds long (> 0)"),
+    ("--burst-interval", "S", "mean interval between the bursts' starts (s, > 0; default 60)"),
+    ("--outliers", "P", "fraction of altimeter samples off by U(-size, size), in [0, 1]"),
+    ("--outlier-size", "M", "size of the --outliers (m, >= 0; default 10)"),
+    ("--current", "M/S", "constant vertical current (m/s, positive down, within +/-1)"),
+)
 
 
 def register(subparsers: Any) -> None:
