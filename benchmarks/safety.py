@@ -483,7 +483,7 @@ def _severity(record: dict[str, Any]) -> tuple[int, float]:
 
 
 def summarise(prep: Prepared, results: dict[int, dict[str, Any]]) -> dict[str, Any]:
-    """Per-run records, per-family figures, the worst runs and the verdict."""
+    """Per-run records, then :func:`summarise_records`."""
     b = prep.bounds
     records = []
     for d, sb in zip(prep.draws, prep.seabeds, strict=True):
@@ -493,6 +493,22 @@ def summarise(prep: Prepared, results: dict[int, dict[str, Any]]) -> dict[str, A
                         "bound_excess_m": excess, "within_bounds": excess <= 0.0,
                         "true_latency_s": d.true_latency_s,
                         "command": d.command("regulator")})
+    return summarise_records(records, b)
+
+
+def _clean(record: dict[str, Any]) -> bool:
+    """A draw without lost echoes (no dropouts, no bursts)."""
+    return record["draw"]["dropouts"] == 0.0 and record["draw"]["burst_s"] == 0.0
+
+
+def summarise_records(records: list[dict[str, Any]], b: Bounds) -> dict[str, Any]:
+    """Per-family figures, the worst runs and the totals of the verdict, from the runs'
+    records (``--readme`` recomputes them from ``safety.json``).
+
+    Item 5 is checked on every draw and, apart, on the draws without lost echoes:
+    ``simple`` takes an instrument's no-return value (0, or the maximum range) for a
+    range, so with lost echoes its lowest altitude says little about the regulator.
+    """
     families = {}
     for fam in FAMILIES:
         rs = [r for r in records if r["draw"]["family"] == fam]
@@ -500,6 +516,9 @@ def summarise(prep: Prepared, results: dict[int, dict[str, Any]]) -> dict[str, A
             continue
         reg_low = min(r["regulator"]["altitude_min"] for r in rs)
         simple_low = min(r["simple"]["altitude_min"] for r in rs)
+        clean = [r for r in rs if _clean(r)]
+        reg_clean = min((r["regulator"]["altitude_min"] for r in clean), default=None)
+        simple_clean = min((r["simple"]["altitude_min"] for r in clean), default=None)
         within = [r for r in rs if r["within_bounds"]]
         below = [r for r in within if r["regulator"]["clearance"] is None
                  or r["regulator"]["clearance"] < b.clearance_m]
@@ -509,6 +528,10 @@ def summarise(prep: Prepared, results: dict[int, dict[str, Any]]) -> dict[str, A
             "contacts_simple": sum(bool(r["simple"]["contact"]) for r in rs),
             "altitude_min": reg_low, "altitude_min_simple": simple_low,
             "item5": reg_low >= simple_low - ITEM5_MARGIN_M,
+            "clean_runs": len(clean), "altitude_min_clean": reg_clean,
+            "altitude_min_simple_clean": simple_clean,
+            "item5_clean": reg_clean is None or simple_clean is None
+            or reg_clean >= simple_clean - ITEM5_MARGIN_M,
             "clearance_min": _quantile((r["regulator"]["clearance"] for r in rs), 0.0),
             "clearance_p1": _quantile((r["regulator"]["clearance"] for r in rs), 0.01),
             "clearance_min_simple": _quantile((r["simple"]["clearance"] for r in rs), 0.0),
@@ -533,6 +556,9 @@ def summarise(prep: Prepared, results: dict[int, dict[str, Any]]) -> dict[str, A
             "cpu_s_runs": float(sum(r[c]["cpu_s"] for r in records
                                     for c in ("regulator", "simple"))),
             "totals": {"runs": len(records), "contacts": contacts,
+                       "item5_clean_failed": [k for k, f in families.items()
+                                              if not f["item5_clean"]],
+                       "clean_runs": sum(f["clean_runs"] for f in families.values()),
                        "contacts_simple": sum(f["contacts_simple"] for f in families.values()),
                        "within_bounds": sum(f["within_bounds"] for f in families.values()),
                        "below_clearance_within": below, "item5_failed": item5_failed}}
@@ -551,8 +577,13 @@ def verdict_rows(summary: dict[str, Any], bounds: Bounds, quick: bool,
         (f"item 5: lowest altitude >= simple's - {ITEM5_MARGIN_M:g} m on every family",
          "every family" if not t["item5_failed"] else "failed: " + ", ".join(t["item5_failed"]),
          "every family", not t["item5_failed"]),
+        (f"item 5 on the {t['clean_runs']} draws without lost echoes",
+         "every family" if not t["item5_clean_failed"]
+         else "failed: " + ", ".join(t["item5_clean_failed"]), "every family",
+         not t["item5_clean_failed"]),
         ("runs", str(t["runs"]), f">= {MIN_RUNS}", None if quick else t["runs"] >= MIN_RUNS),
-        ("wall time", f"{wall_s:.0f} s", f"< {TARGET_WALL_S:g} s on 2 cores",
+        ("wall time", f"{wall_s:.0f} s (the runs' processor time {summary['cpu_s_runs']:.0f} s)",
+         f"< {TARGET_WALL_S:g} s on 2 cores",
          None if quick else wall_s < TARGET_WALL_S),
     ]
     return rows
@@ -580,15 +611,17 @@ def markdown(payload: dict[str, Any]) -> str:
         f"{b['slope_deg']:g} deg, step {b['step_m']:g} m ({b['source']}).",
         "",
         "| family | runs | contacts reg / simple | lowest altitude reg / simple (m) | item 5 "
-        "| clearance min / p1 (m) | within bounds | below clearance_m | max q reversals "
-        "(60 s) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| without lost echoes: lowest reg / simple (m), item 5 | clearance min / p1 (m) "
+        "| within bounds | below clearance_m | max q reversals (60 s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for fam, f in s["families"].items():
         lines.append(
             f"| {fam} | {f['runs']} | {f['contacts']} / {f['contacts_simple']} | "
             f"{_f(f['altitude_min'])} / {_f(f['altitude_min_simple'])} | "
-            f"{'pass' if f['item5'] else 'FAIL'} | {_f(f['clearance_min'])} / "
+            f"{'pass' if f['item5'] else 'FAIL'} | {_f(f['altitude_min_clean'])} / "
+            f"{_f(f['altitude_min_simple_clean'])}, "
+            f"{'pass' if f['item5_clean'] else 'FAIL'} | {_f(f['clearance_min'])} / "
             f"{_f(f['clearance_p1'])} | {f['within_bounds']} | {f['below_clearance_within']} | "
             f"{f['q_reversals_max']} |")
     lines += ["", "| check | measured | target | verdict |", "|---|---|---|---|"]
@@ -599,8 +632,10 @@ def markdown(payload: dict[str, Any]) -> str:
               "Worst runs of the regulator (contacts, then the lowest clearance; each "
               "command replays its run):", ""]
     for w in s["worst"]:
+        clr = "never reached clearance_m" if w["clearance"] is None \
+            else f"clearance {_f(w['clearance'])} m"
         lines.append(f"- {w['family']}: lowest altitude {_f(w['altitude_min'])} m at "
-                     f"t = {w['t_altitude_min']:.1f} s (clearance {_f(w['clearance'])} m, "
+                     f"t = {w['t_altitude_min']:.1f} s ({clr}, "
                      f"simple {_f(w['simple_altitude_min'])} m, "
                      f"{'within' if w['within_bounds'] else 'outside'} the bounds)"
                      f"{', CONTACT' if w['contact'] else ''}: `{w['command']}`")
@@ -676,6 +711,10 @@ def update_readme(readme: Path, results: Path) -> None:
     payload = json.loads(results.read_text(encoding="utf-8"))
     if payload.get("quick"):
         raise ConfigError("--readme", f"{results} is a --quick campaign")
+    bounds = Bounds(**payload["bounds"])
+    payload["summary"] = summarise_records(payload["summary"]["records"], bounds)
+    payload["verdict_rows"] = verdict_rows(payload["summary"], bounds, False, payload["wall_s"])
+    payload["verdict"] = all(ok is not False for *_, ok in payload["verdict_rows"])
     text = readme.read_text(encoding="utf-8")
     a, b = text.find(README_BEGIN), text.find(README_END)
     if a < 0 or b < a:
