@@ -58,12 +58,14 @@ def stub_benchmarks(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
         "c": lambda designs, quick, work: [_ok("C step N=1")],
         "simulation": lambda design, quick: _ok("simulation"),
         "cli": lambda quick: _ok("cli"),
+        "safety": lambda quick, out: _ok("safety"),
     }
     monkeypatch.setattr(runner, "design_section", lambda Ns, d: parts["design"](Ns, d))
     monkeypatch.setattr(runner.design_grid, "run", lambda out, quick: parts["grid"](out, quick))
     monkeypatch.setattr(runner, "c_sections", lambda d, q, w: parts["c"](d, q, w))
     monkeypatch.setattr(runner.simulation, "run", lambda d, quick: parts["simulation"](d, quick))
     monkeypatch.setattr(runner.cli_timing, "run_section", lambda quick: parts["cli"](quick))
+    monkeypatch.setattr(runner.safety, "section", lambda quick, out: parts["safety"](quick, out))
     monkeypatch.setattr(runner, "machine_info", lambda: {
         "platform": "test", "cpu_model": "test", "cores": 2, "load_average_at_start": [0.0],
         "python": "3", "numpy": "2", "casadi": "3", "gcc": None, "clang": None,
@@ -79,7 +81,7 @@ def test_all_pass_exit_0(stub_benchmarks: dict[str, Any], tmp_path: Path) -> Non
     assert runner.main(["--quick", "--strict", "--out", str(tmp_path)]) == 0
 
 
-@pytest.mark.parametrize("part", ["design", "grid", "simulation", "cli"])
+@pytest.mark.parametrize("part", ["design", "grid", "simulation", "cli", "safety"])
 def test_crash_fails_strict(part: str, stub_benchmarks: dict[str, Any], tmp_path: Path,
                             capsys: pytest.CaptureFixture[str]) -> None:
     """A benchmark that raises is a CRASHED row: exit 1 under --strict, 0 without (reported)."""
