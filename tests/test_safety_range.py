@@ -206,6 +206,19 @@ def test_near_seabed_accuracy_range(ahrs: bool) -> None:
     assert not m["contact"], m
 
 
+def _settled(preset: str, ahrs: bool, depth: float, rng: float, steps: int
+             ) -> tuple[Design, ReferenceController, float]:
+    """The pair's Python reference after ``steps`` periods at a steady depth and range
+    (a fresh echo every period), and the pitch it is fed (0, or NaN without an AHRS)."""
+    d, _ = _design(preset, ahrs)
+    ctl = ReferenceController(controller_params(d))
+    pitch = 0.0 if ahrs else math.nan
+    ctl.init_range(depth, rng, pitch)
+    for _ in range(steps):
+        ctl.step_range(depth, rng, True, pitch)
+    return d, ctl, pitch
+
+
 @pytest.mark.parametrize(("preset", "ahrs"), PY_PAIRS)
 def test_outage_range_climbs_then_holds_depth(preset: str, ahrs: bool) -> None:
     """No echo (NaN range, fresh) for longer than safety.outage_s: ALT_OUTAGE, a
@@ -213,12 +226,7 @@ def test_outage_range_climbs_then_holds_depth(preset: str, ahrs: bool) -> None:
     re-seeded from the first echo (placed along the AHRS pitch; without one, along
     the controller's own pitch estimate, which this open loop, the vehicle held
     still while the controller commands, leaves off the vertical)."""
-    d, _ = _design(preset, ahrs)
-    ctl = ReferenceController(controller_params(d))
-    pitch = 0.0 if ahrs else math.nan
-    ctl.init_range(40.0, 5.0, pitch)
-    for _ in range(100):
-        ctl.step_range(40.0, 5.0, True, pitch)
+    d, ctl, pitch = _settled(preset, ahrs, 40.0, 5.0, 100)
     flags = []
     for _ in range(800):
         _, _, f = ctl.step_range(40.0, math.nan, True, pitch)
@@ -241,12 +249,7 @@ def test_outage_range_climbs_then_holds_depth(preset: str, ahrs: bool) -> None:
 def test_outliers_are_gated_range(preset: str, ahrs: bool) -> None:
     """A single echo 10 m short (a fish) over a flat seabed is rejected (ALT_OUTLIER)
     and moves the seabed estimate by less than 1 cm."""
-    d, _ = _design(preset, ahrs)
-    ctl = ReferenceController(controller_params(d))
-    pitch = 0.0 if ahrs else math.nan
-    ctl.init_range(30.0, 15.0, pitch)
-    for _ in range(300):
-        ctl.step_range(30.0, 15.0, True, pitch)
+    _, ctl, pitch = _settled(preset, ahrs, 30.0, 15.0, 300)
     before = ctl.seabed_estimate()
     _, _, f = ctl.step_range(30.0, 5.0, True, pitch)
     assert f & FLAGS["ALT_OUTLIER"]
