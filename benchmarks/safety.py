@@ -446,15 +446,15 @@ def run_campaign(prep: Prepared, workers: int, dask: str | None,
         for k in keys:
             sources[k] = _design_sources(prep.configs[k], False)
         t_design = time.perf_counter() - t0
-        results, n = _run_dask(dask, lambda nw: _tasks(prep, sources, 4, prep.bounds.clearance_m),
-                               runs, tick, worker=campaign_worker)
-        return results, n, t_design
+        remote, n = _run_dask(dask, lambda nw: _tasks(prep, sources, 4, prep.bounds.clearance_m),
+                              runs, tick, worker=campaign_worker)
+        return remote, n, t_design
     results: dict[int, dict[str, Any]] = {}
     with cf.ProcessPoolExecutor(max_workers=workers) as ex:
         futs = {ex.submit(_design_sources, prep.configs[k], True): k for k in keys}
         build_core(None)
-        for fut in cf.as_completed(futs):
-            sources[futs[fut]] = fut.result()
+        for done in cf.as_completed(futs):
+            sources[futs[done]] = done.result()
         t_design = time.perf_counter() - t0
         tasks = _tasks(prep, sources, 8, prep.bounds.clearance_m)
         for fut in cf.as_completed([ex.submit(campaign_worker, t) for t in tasks]):
