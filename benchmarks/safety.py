@@ -313,6 +313,8 @@ class Bounds:
     slope_deg: float
     step_m: float
     source: str
+    lookahead_m: float | None = None
+    warning_s: float | None = None
 
 
 def _clearance_layer() -> Callable[[Config, float], dict[str, Any]] | None:
@@ -338,7 +340,8 @@ def guarantee_bounds(cfg: Config) -> Bounds:
         return Bounds(float(cp["clearance_m"]), math.degrees(math.atan(float(cp["slope_max"]))),
                       float(cp["largest_step_m"]),
                       "the design's clearance layer: [safety] clearance_m and slope_max, "
-                      "design.json's largest_step_m")
+                      "design.json's largest_step_m", float(cp["lookahead_m"]),
+                      float(cp["warning_s"]))
     h_d = float(cfg.mission.h_d)
     clearance = getattr(cfg.safety, "clearance_m", None)
     if clearance is None:
@@ -483,17 +486,33 @@ def _severity(record: dict[str, Any]) -> tuple[int, float]:
 
 
 def summarise(prep: Prepared, results: dict[int, dict[str, Any]]) -> dict[str, Any]:
-    """Per-run records, then :func:`summarise_records`."""
-    b = prep.bounds
+    """Per-run records (:func:`judge`), then :func:`summarise_records`."""
     records = []
-    for d, sb in zip(prep.draws, prep.seabeds, strict=True):
-        reg, simple = results[2 * d.index], results[2 * d.index + 1]
-        excess = bound_excess(sb, float(reg["x_final"]), b)
-        records.append({"draw": dataclasses.asdict(d), "regulator": reg, "simple": simple,
-                        "bound_excess_m": excess, "within_bounds": excess <= 0.0,
+    for d in prep.draws:
+        records.append({"draw": dataclasses.asdict(d), "regulator": results[2 * d.index],
+                        "simple": results[2 * d.index + 1],
                         "true_latency_s": d.true_latency_s,
                         "command": d.command("regulator")})
-    return summarise_records(records, b)
+    judge(records, prep.seabeds)
+    return summarise_records(records, prep.bounds)
+
+
+def judge(records: list[dict[str, Any]], seabeds: list[Seabed] | None = None) -> None:
+    """Each record's bounds (:func:`guarantee_bounds` of its own design: the largest step
+    depends on the instrument) and :func:`bound_excess` over the stretch it flew, in
+    place; ``seabeds``: the draws' seabeds when at hand (else resolved again)."""
+    read: dict[Any, Config] = {}
+    by_sensor: dict[Any, Bounds] = {}
+    for i, r in enumerate(records):
+        cfg, sb, _, _ = simulate_inputs(Draw(**r["draw"]).argv(), read)
+        if seabeds is not None:
+            sb = seabeds[i]
+        if cfg.sensor not in by_sensor:
+            by_sensor[cfg.sensor] = guarantee_bounds(cfg)
+        b = by_sensor[cfg.sensor]
+        excess = bound_excess(sb, float(r["regulator"]["x_final"]), b)
+        r.update({"bounds": dataclasses.asdict(b), "bound_excess_m": excess,
+                  "within_bounds": excess <= 0.0})
 
 
 def _clean(record: dict[str, Any]) -> bool:
@@ -506,7 +525,7 @@ def summarise_records(records: list[dict[str, Any]], b: Bounds) -> dict[str, Any
     records (``--readme`` recomputes them from ``safety.json``).
 
     Item 5 is checked on every draw and, apart, on the draws without lost echoes:
-    ``simple`` takes an instrument's no-return value (0, or the maximum range) for a
+    ``simple`` takes the Imagenex 852's no-return value (its maximum range) for a
     range, so with lost echoes its lowest altitude says little about the regulator.
     """
     families = {}
@@ -608,7 +627,7 @@ def markdown(payload: dict[str, Any]) -> str:
         f"{payload['controller_state']}.",
         "",
         f"Guarantee bounds: clearance_m = {b['clearance_m']:g} m, slope "
-        f"{b['slope_deg']:g} deg, step {b['step_m']:g} m ({b['source']}).",
+        f"{b['slope_deg']:.3g} deg ({b['source']}); {_per_sensor(s['records'])}.",
         "",
         "| family | runs | contacts reg / simple | lowest altitude reg / simple (m) | item 5 "
         "| without lost echoes: lowest reg / simple (m), item 5 | clearance min / p1 (m) "
@@ -640,6 +659,21 @@ def markdown(payload: dict[str, Any]) -> str:
                      f"{'within' if w['within_bounds'] else 'outside'} the bounds)"
                      f"{', CONTACT' if w['contact'] else ''}: `{w['command']}`")
     return "\n".join(lines) + "\n"
+
+
+def _per_sensor(records: list[dict[str, Any]]) -> str:
+    """The step bound and the blind zone of each instrument, from the runs' bounds."""
+    seen: dict[str, dict[str, Any]] = {}
+    for r in records:
+        seen.setdefault(r["draw"]["sensor"], r.get("bounds") or {})
+    parts = []
+    for name, b in sorted(seen.items()):
+        text = f"{name}: step {_f(b.get('step_m'))} m"
+        if b.get("lookahead_m") is not None:
+            text += (f", blind zone beyond {_f(b['lookahead_m'])} m ahead "
+                     f"(seen {_f(b['warning_s'])} s before)")
+        parts.append(text)
+    return "; ".join(parts)
 
 
 def _controller_state() -> str:
@@ -712,7 +746,9 @@ def update_readme(readme: Path, results: Path) -> None:
     if payload.get("quick"):
         raise ConfigError("--readme", f"{results} is a --quick campaign")
     bounds = Bounds(**payload["bounds"])
-    payload["summary"] = summarise_records(payload["summary"]["records"], bounds)
+    records = payload["summary"]["records"]
+    judge(records)
+    payload["summary"] = summarise_records(records, bounds)
     payload["verdict_rows"] = verdict_rows(payload["summary"], bounds, False, payload["wall_s"])
     payload["verdict"] = all(ok is not False for *_, ok in payload["verdict_rows"])
     text = readme.read_text(encoding="utf-8")
