@@ -558,18 +558,22 @@ def summarise_records(records: list[dict[str, Any]], b: Bounds) -> dict[str, Any
             "converged": sum(bool(r["regulator"]["converged"]) for r in rs),
             "q_reversals_max": max(r["regulator"]["q_reversals_60s"] for r in rs),
         }
-    order = sorted(records, key=_severity)
-    worst = [{"index": r["draw"]["index"], "family": r["draw"]["family"],
-              "altitude_min": r["regulator"]["altitude_min"],
-              "clearance": r["regulator"]["clearance"],
-              "t_altitude_min": r["regulator"]["t_altitude_min"],
-              "simple_altitude_min": r["simple"]["altitude_min"],
-              "within_bounds": r["within_bounds"], "contact": r["regulator"]["contact"],
-              "command": r["command"]} for r in order[:WORST]]
+    def listed(rs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        return [{"index": r["draw"]["index"], "family": r["draw"]["family"],
+                 "altitude_min": r["regulator"]["altitude_min"],
+                 "clearance": r["regulator"]["clearance"],
+                 "t_altitude_min": r["regulator"]["t_altitude_min"],
+                 "simple_altitude_min": r["simple"]["altitude_min"],
+                 "within_bounds": r["within_bounds"], "contact": r["regulator"]["contact"],
+                 "command": r["command"]} for r in sorted(rs, key=_severity)[:WORST]]
+
+    worst = listed(records)
+    worst_within = listed([r for r in records if r["within_bounds"]])
     contacts = sum(f["contacts"] for f in families.values())
     below = sum(f["below_clearance_within"] for f in families.values())
     item5_failed = [k for k, f in families.items() if not f["item5"]]
     return {"records": records, "families": families, "worst": worst,
+            "worst_within": worst_within,
             "cpu_s_per_run": {c: float(np.mean([r[c]["cpu_s"] for r in records]))
                               for c in ("regulator", "simple")},
             "cpu_s_runs": float(sum(r[c]["cpu_s"] for r in records
@@ -647,10 +651,18 @@ def markdown(payload: dict[str, Any]) -> str:
     for name, got, target, ok in payload["verdict_rows"]:
         lines.append(f"| {name} | {got} | {target} | "
                      f"{'n/a' if ok is None else ('pass' if ok else 'FAIL')} |")
-    lines += ["", f"**Verdict: {'PASS' if payload['verdict'] else 'FAIL'}**", "",
-              "Worst runs of the regulator (contacts, then the lowest clearance; each "
-              "command replays its run):", ""]
-    for w in s["worst"]:
+    lines += ["", f"**Verdict: {'PASS' if payload['verdict'] else 'FAIL'}**"]
+    for title, key in (("Worst runs of the regulator", "worst"),
+                       ("Worst runs within the bounds", "worst_within")):
+        lines += ["", f"{title} (contacts, then the lowest clearance; each command replays "
+                  "its run):", ""]
+        lines += _worst_lines(s.get(key, []))
+    return "\n".join(lines) + "\n"
+
+
+def _worst_lines(worst: list[dict[str, Any]]) -> list[str]:
+    lines = []
+    for w in worst:
         clr = "never reached clearance_m" if w["clearance"] is None \
             else f"clearance {_f(w['clearance'])} m"
         lines.append(f"- {w['family']}: lowest altitude {_f(w['altitude_min'])} m at "
@@ -658,7 +670,7 @@ def markdown(payload: dict[str, Any]) -> str:
                      f"simple {_f(w['simple_altitude_min'])} m, "
                      f"{'within' if w['within_bounds'] else 'outside'} the bounds)"
                      f"{', CONTACT' if w['contact'] else ''}: `{w['command']}`")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def _per_sensor(records: list[dict[str, Any]]) -> str:
