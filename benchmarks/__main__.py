@@ -31,7 +31,10 @@ the quick safety campaign (33 draws).
 A benchmark that raises becomes a ``CRASHED`` row (with the traceback on
 stderr) and the others still run. Exit status 0 whatever the figures (they
 are reported, not asserted) unless ``--strict`` is given, then 1 if a target
-fails or a benchmark crashed (CI runs ``--quick --strict``); 2 on bad usage.
+of the code fails (instruction counts, sizes, errors, residuals: ``FAIL``) or a
+benchmark crashed (CI runs ``--quick --strict``); a missed wall-clock target is
+``SLOW`` (the machine's load decides it), which fails only with
+``--strict-timing``; 2 on bad usage.
 """
 
 from __future__ import annotations
@@ -61,12 +64,14 @@ from benchmarks.common import (
     FAIL,
     PASS,
     RESULTS_DIR,
+    SLOW,
     Row,
     Section,
     fmt_s,
     machine_info,
     machine_line,
     markdown_table,
+    timing_verdict,
     verdict,
 )
 
@@ -106,7 +111,7 @@ def design_section(Ns: tuple[int, ...], designs: dict[int, Any]) -> Section:
         stages = ", ".join(f"{s} {t[s]:.2f}" for s in design_timing.STAGES)
         sec.add(f"N={N} design total ({row['method']}, {row['n_points']} points; {stages} s)",
                 fmt_s(t["total"]), f"< {design_timing.TARGET_S[N]:g} s",
-                verdict(t["total"] <= design_timing.TARGET_S[N]))
+                timing_verdict(t["total"] <= design_timing.TARGET_S[N]))
         res = d.residuals
         tgt = design_timing.TARGET_RESIDUAL_N2 if N == 2 else None
         sec.add(f"N={N} regulator residual of eq. (10), at the collocation points / at "
@@ -145,6 +150,7 @@ def write_results(sections: list[Section], machine: dict[str, Any], args: argpar
                     fmt_s(wall_s)))
     failed = [r for r in rows if r.status in (FAIL, CRASH)]
     crashed = [r for r in rows if r.status == CRASH]
+    slow = [r for r in rows if r.status == SLOW]
     passed = [r for r in rows if r.status == PASS]
     notes = [n for s in sections for n in s.notes]
     head = [
@@ -155,6 +161,7 @@ def write_results(sections: list[Section], machine: dict[str, Any], args: argpar
         "",
         f"Command: `python -m benchmarks{' --quick' if args.quick else ''}`; "
         f"{len(passed)} targets pass, {len(failed) - len(crashed)} fail, "
+        f"{len(slow)} wall-clock targets missed (SLOW, at this load), "
         f"{len(crashed)} benchmark parts crashed.",
         "",
         "",
@@ -171,6 +178,7 @@ def write_results(sections: list[Section], machine: dict[str, Any], args: argpar
         "machine": machine,
         "wall_s": wall_s,
         "failed": [f"{r.area}: {r.metric}" for r in failed],
+        "slow": [f"{r.area}: {r.metric}" for r in slow],
         "sections": {s.name + ("" if i == 0 else f" #{i}"): s.to_json()
                      for s, i in _numbered(sections)},
     }
@@ -203,7 +211,9 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="CI mode: N = 1, short runs (seconds)")
     ap.add_argument("--strict", action="store_true",
-                    help="exit 1 if any target fails or any benchmark crashes")
+                    help="exit 1 if a target of the code fails (FAIL) or a benchmark crashes")
+    ap.add_argument("--strict-timing", action="store_true",
+                    help="as --strict, and exit 1 on a missed wall-clock target (SLOW) too")
     ap.add_argument("--out", type=Path, default=RESULTS_DIR,
                     help=f"output directory (default: {RESULTS_DIR})")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
@@ -233,8 +243,9 @@ def main(argv: list[str] | None = None) -> int:
     js, md_path, md = write_results(sections, machine, args, wall, args.out)
     print(md)
     print(f"written: {js}, {md_path}")
-    failed = any(r.status in (FAIL, CRASH) for s in sections for r in s.rows)
-    return 1 if (args.strict and failed) else 0
+    bad = {FAIL, CRASH} | ({SLOW} if args.strict_timing else set())
+    failed = any(r.status in bad for s in sections for r in s.rows)
+    return 1 if ((args.strict or args.strict_timing) and failed) else 0
 
 
 if __name__ == "__main__":

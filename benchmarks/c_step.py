@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks import casadi_step
-from benchmarks.common import CommandError, Section, run, verdict
+from benchmarks.common import CommandError, Section, run, timing_verdict, verdict
 from benchmarks.seeds import INPUT_SEEDS
 from bottomfollow.designer.controller.reference import ReferenceController
 
@@ -528,7 +528,7 @@ def _rows(sec: Section, label: str, recs: dict[tuple[str, str, str], dict[str, A
         if "ir_per_step" in o and "ir_per_step" in c:
             ir_txt = f"; instructions {o['ir_per_step'] / c['ir_per_step']:.2f}"
         sec.add(f"{label}: ratio ours/CasADi step ({cc} -O2 {real})",
-                f"time {t_ratio:.2f}{ir_txt}", "time <= 1", verdict(t_ratio <= 1.0))
+                f"time {t_ratio:.2f}{ir_txt}", "time <= 1", timing_verdict(t_ratio <= 1.0))
     sec.add(f"{label}: Python ReferenceController.step, time per step", _fmt_ns(py_ns))
     for cc in dict.fromkeys(k[1] for k in recs):
         ours = recs.get(("ours", cc, "double"))

@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import Section, fmt_s, load_average, run, verdict
+from benchmarks.common import Section, fmt_s, load_average, run, timing_verdict
 
 TARGET_VERSION_S = 0.5
 TARGET_DESIGN_S = 1.5
@@ -71,7 +71,7 @@ def run_section(quick: bool = False) -> Section:
             sec.add(f"{label}: wall time, fresh process (median of {reps}; min "
                     f"{min(walls):.2f} s, max {max(walls):.2f} s; CPU time median "
                     f"{statistics.median(cpus):.2f} s; load average before {load_average():.1f})",
-                    fmt_s(med), f"< {target:g} s", verdict(med < target))
+                    fmt_s(med), f"< {target:g} s", timing_verdict(med < target))
     return sec
 
 

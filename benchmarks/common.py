@@ -20,6 +20,8 @@ FAIL = "FAIL"
 SKIP = "skipped"
 #: A benchmark (or one part of it) raised: no figure, and ``--strict`` fails.
 CRASH = "CRASHED"
+#: A wall-clock target missed: a figure of the machine and its load, not of the code.
+SLOW = "SLOW"
 
 
 @dataclass
@@ -38,7 +40,8 @@ class Row:
         The acceptance target, empty for an informative figure.
     status : str
         ``pass``, ``FAIL``, ``skipped`` (a tool is missing, or a part is left out on
-        purpose), ``CRASHED`` (the benchmark raised) or empty (no target).
+        purpose), ``CRASHED`` (the benchmark raised), ``SLOW`` (a wall-clock target
+        missed, :func:`timing_verdict`) or empty (no target).
     """
 
     area: str
@@ -79,6 +82,15 @@ class Section:
 def verdict(ok: bool) -> str:
     """``pass`` or ``FAIL``."""
     return PASS if ok else FAIL
+
+
+def timing_verdict(ok: bool) -> str:
+    """``pass`` or ``SLOW``: the verdict of a wall-clock target.
+
+    Wall time depends on the machine and its load (instruction counts, sizes and
+    errors do not), so a missed one is ``SLOW``, which only ``--strict-timing`` fails.
+    """
+    return PASS if ok else SLOW
 
 
 def cpu_model() -> str:

@@ -23,7 +23,7 @@ import time
 import traceback
 from typing import Any
 
-from benchmarks.common import Section, fmt_s, load_average, verdict
+from benchmarks.common import Section, fmt_s, load_average, timing_verdict
 from benchmarks.seeds import INPUT_SEEDS
 from bottomfollow.designer import sim
 from bottomfollow.designer.sim.sixdof import SixDofParams
@@ -70,10 +70,10 @@ def run(design: Any, quick: bool = False) -> Section:
                                   "warnings": list(first.warnings)}
         sec.add(f"1000 s closed loop ({SEABED}, C back end), wall time (median of "
                 f"{len(walls)}; first run {cold:.2f} s)", fmt_s(wall),
-                f"< {TARGET_RUN_S:g} s", verdict(wall < TARGET_RUN_S))
+                f"< {TARGET_RUN_S:g} s", timing_verdict(wall < TARGET_RUN_S))
         sec.add("1000 s closed loop: real-time factor (simulated s per wall s)",
                 f"{T_FINAL / wall:,.0f}x", f"> {T_FINAL / TARGET_RUN_S:,.0f}x",
-                verdict(wall < TARGET_RUN_S))
+                timing_verdict(wall < TARGET_RUN_S))
         sec.add("1000 s closed loop: converged / e_ss_inf",
                 f"{res.metrics['converged']} / {res.metrics['e_ss_inf']:.3f} m")
     except Exception as exc:  # the simulator is work in progress: report it
@@ -91,7 +91,7 @@ def run(design: Any, quick: bool = False) -> Section:
                                            "e_ss_inf": r6.metrics["e_ss_inf"]}
             sec.add(f"1000 s closed loop on the 6-DOF plant (6dof-paper, {SEABED}), wall "
                     f"time (median of {len(walls6)}); e_ss_inf {r6.metrics['e_ss_inf']:.3f} m",
-                    fmt_s(w6), f"< {TARGET_RUN_S:g} s", verdict(w6 < TARGET_RUN_S))
+                    fmt_s(w6), f"< {TARGET_RUN_S:g} s", timing_verdict(w6 < TARGET_RUN_S))
         except Exception as exc:
             traceback.print_exc()
             sec.crash("1000 s 6-DOF closed-loop run", exc, f"< {TARGET_RUN_S:g} s")
@@ -120,7 +120,7 @@ def run(design: Any, quick: bool = False) -> Section:
         sec.add(f"Monte Carlo x 1000 s, {w} process(es): wall time for 100 runs ({what}); "
                 f"{runs / wall:.2f} runs/s, converged {conv:.0%}; load average before "
                 f"{load:.1f} on {os.cpu_count()} cores", fmt_s(per100),
-                f"< {TARGET_MC_S:g} s", verdict(per100 < TARGET_MC_S))
+                f"< {TARGET_MC_S:g} s", timing_verdict(per100 < TARGET_MC_S))
     if "1" in mc and "2" in mc:
         sec.add("Monte Carlo speed-up 2 processes vs 1",
                 f"{mc['1']['wall_s'] / mc['2']['wall_s']:.2f}x")

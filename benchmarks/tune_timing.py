@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import Section, fmt_s, load_average, verdict
+from benchmarks.common import Section, fmt_s, load_average, timing_verdict
 from bottomfollow.designer.cli import main as cli_main
 
 SURVEY = Path(__file__).resolve().parents[1] / "tests" / "data" / "bathymetry_raw" / "sh2007.bag"
@@ -39,7 +39,7 @@ def run_section() -> Section:
     sec.data = {"wall_s": wall, "load_average_before": load}
     sec.add(f"bottomfollow tune {SURVEY.name} (default options, {os.cpu_count()} cores; load "
             f"average before {load:.1f}): wall time", fmt_s(wall), f"< {TARGET_S:g} s",
-            verdict(wall < TARGET_S))
+            timing_verdict(wall < TARGET_S))
     return sec
 
 

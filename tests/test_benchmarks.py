@@ -108,6 +108,27 @@ def test_crash_inside_a_part_fails_strict(stub_benchmarks: dict[str, Any],
     assert runner.main(["--quick", "--strict", "--out", str(tmp_path)]) == 1
 
 
+def test_a_missed_target_fails_strict_a_missed_time_only_strict_timing(
+        stub_benchmarks: dict[str, Any], tmp_path: Path) -> None:
+    """FAIL (a target of the code) fails --strict; SLOW (wall clock) only --strict-timing."""
+    def slow_cli(quick: bool) -> Section:
+        sec = Section("cli")
+        sec.add("cli: wall time", "9 s", "< 1 s", common.timing_verdict(False))
+        return sec
+
+    def failing_c(designs: Any, quick: bool, work: Path) -> list[Section]:
+        sec = Section("C step N=1")
+        sec.add("instructions", "9,000", "<= 8,000", common.verdict(False))
+        return [sec]
+
+    stub_benchmarks["cli"] = slow_cli
+    assert runner.main(["--quick", "--strict", "--out", str(tmp_path)]) == 0
+    assert runner.main(["--quick", "--strict-timing", "--out", str(tmp_path)]) == 1
+    assert json.loads((tmp_path / "results.json").read_text())["slow"] == ["cli: cli: wall time"]
+    stub_benchmarks["c"] = failing_c
+    assert runner.main(["--quick", "--strict", "--out", str(tmp_path)]) == 1
+
+
 def test_ci_runs_the_quick_benchmarks_strict() -> None:
     """``.ci/run`` runs the quick benchmarks with ``--strict`` (under ``set -e``)."""
     text = (ROOT / ".ci" / "run").read_text()
