@@ -6,8 +6,8 @@ Function's straight-line algorithm (the SX instruction API) into a neutral
 list of :class:`Statement` records and prints that one list twice:
 
 * :func:`print_c` -- a C99 ``static void`` function on ``bf_real`` scalars;
-* :func:`print_python` / :func:`compile_python` -- a pure-Python function
-  using only builtins and :mod:`math`.
+* :func:`.printer_python.print_python` / :func:`.printer_python.compile_python`
+  -- a pure-Python function using only builtins and :mod:`math`.
 
 Both back ends perform the very same IEEE operations in the same order, on
 the same work variables, with the same constants (printed with 17
@@ -83,9 +83,7 @@ from __future__ import annotations
 import keyword
 import math
 import re
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, cast
 
 import casadi as ca
 
@@ -95,9 +93,7 @@ __all__ = [
     "Program",
     "Statement",
     "SUPPORTED_OPS",
-    "compile_python",
     "print_c",
-    "print_python",
     "program",
     "statements",
 ]
@@ -247,20 +243,6 @@ _MATH_CALLS: dict[str, str] = {
 }
 
 _C_INFIX = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
-
-_PY_CALLS = {
-    "sin": "math.sin({0})",
-    "cos": "math.cos({0})",
-    "tan": "math.tan({0})",
-    "fabs": "abs({0})",
-    "sqrt": "math.sqrt({0})",
-    "exp": "math.exp({0})",
-    "log": "math.log({0})",
-    "atan2": "math.atan2({0}, {1})",
-    "fmin": "{1} if {1} < {0} or {0} != {0} else {0}",
-    "fmax": "{1} if {1} > {0} or {0} != {0} else {0}",
-    "pow": "math.pow({0}, {1})",
-}
 
 
 def _op_name(code: int) -> str:
@@ -437,17 +419,6 @@ def _c_literal(value: float, literal: str) -> str:
     return f"{literal}({s})"
 
 
-def _py_literal(value: float) -> str:
-    if math.isnan(value):
-        return "math.nan"
-    if math.isinf(value):
-        return "math.inf" if value > 0 else "-math.inf"
-    s = format(value, ".17g")
-    if not any(ch in s for ch in ".en"):
-        s += ".0"
-    return s
-
-
 def _c_expr(s: Statement, math_prefix: str, literal: str) -> str:
     a = [f"w{i}" for i in s.args]
     if s.op == "assign":
@@ -468,27 +439,6 @@ def _c_expr(s: Statement, math_prefix: str, literal: str) -> str:
     if s.op in _MATH_CALLS:
         return f"{math_prefix}{_MATH_CALLS[s.op]}({', '.join(a)})"
     raise PrintError(f"no C form for op {s.op!r}")  # pragma: no cover - table is complete
-
-
-def _py_expr(s: Statement) -> str:
-    a = [f"w{i}" for i in s.args]
-    if s.op == "assign":
-        return a[0]
-    if s.op in _C_INFIX:
-        return f"{a[0]} {_C_INFIX[s.op]} {a[1]}"
-    if s.op == "neg":
-        return f"-{a[0]}"
-    if s.op == "inv":
-        return f"1.0 / {a[0]}"
-    if s.op == "sq":
-        return f"{a[0]} * {a[0]}"
-    if s.op == "twice":
-        return f"{a[0]} + {a[0]}"
-    if s.op == "sign":
-        return f"-1.0 if {a[0]} < 0.0 else (1.0 if {a[0]} > 0.0 else {a[0]})"
-    if s.op in _PY_CALLS:
-        return _PY_CALLS[s.op].format(*a)
-    raise PrintError(f"no Python form for op {s.op!r}")  # pragma: no cover
 
 
 def _port_doc(p: Port, dense: bool) -> str:
@@ -573,61 +523,3 @@ def print_c(
     return "\n".join(lines) + "\n"
 
 
-# ------------------------------------------------------------- Python printer
-
-
-def print_python(fn: ca.Function, name: str) -> str:
-    """Source of the pure-Python twin ``def name(in0, in1, ...)`` of :func:`print_c`.
-
-    The function takes one sequence per CasADi input (its nonzeros,
-    column-major, converted with ``float``), performs the same operations in
-    the same order as the C function, and returns a tuple with one flat
-    row-major ``list`` of floats per output (structural zeros ``0.0``). It
-    uses only builtins and the :mod:`math` module, which must be bound to
-    the name ``math`` where the source is executed.
-
-    Raises
-    ------
-    PrintError
-        See :func:`program`; also for an invalid ``name``.
-    """
-    _check_name(name)
-    prog = program(fn, name)
-    args = ", ".join(p.ident for p in prog.inputs)
-    lines = [f"def {name}({args}):"]
-    lines.append(f'    """CasADi Function {_comment(prog.name)}, printed by codegen.printer.')
-    lines.append("")
-    lines += [f"    in  {_port_doc(p, False)}" for p in prog.inputs]
-    lines += [f"    out {_port_doc(p, True)}" for p in prog.outputs]
-    lines.append('    """')
-    for p in prog.outputs:
-        lines.append(f"    {p.ident} = [0.0] * {p.size}")
-    for s in prog.statements:
-        if s.op == "input":
-            lines.append(f"    w{s.dst} = float({prog.inputs[_i(s.port)].ident}[{s.offset}])")
-        elif s.op == "const":
-            lines.append(f"    w{s.dst} = {_py_literal(_f(s.value))}")
-        elif s.op == "output":
-            lines.append(f"    {prog.outputs[_i(s.port)].ident}[{s.offset}] = w{s.args[0]}")
-        elif s.op == "zero":
-            continue  # the list starts as zeros
-        else:
-            lines.append(f"    w{s.dst} = {_py_expr(s)}")
-    outs = ", ".join(p.ident for p in prog.outputs)
-    lines.append(f"    return ({outs}{',' if len(prog.outputs) == 1 else ''})")
-    return "\n".join(lines) + "\n"
-
-
-def compile_python(fn: ca.Function, name: str) -> Callable[..., tuple[list[float], ...]]:
-    """Exec :func:`print_python`'s source in a fresh namespace; return the function.
-
-    The namespace holds only :mod:`math` (and the builtins). The source is
-    kept as the function's ``__source__`` attribute.
-    """
-    source = print_python(fn, name)
-    namespace: dict[str, Any] = {"math": math}
-    code = compile(source, f"<codegen.printer:{name}>", "exec")
-    exec(code, namespace)  # our own generated source, nothing else
-    func = namespace[name]
-    func.__source__ = source
-    return cast(Callable[..., tuple[list[float], ...]], func)

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from bottomfollow.codegen import printer
+from bottomfollow.codegen import printer, printer_python
 
 V_D = 0.5
 C_W = -3.0 / 34.0
@@ -182,7 +182,7 @@ def same_bits(a: float, b: float) -> bool:
 
 
 def test_python_twin_matches_casadi(model: ca.Function) -> None:
-    twin = printer.compile_python(model, "bf_fp")
+    twin = printer_python.compile_python(model, "bf_fp")
     worst = 0.0
     for x, q in random_inputs(500):
         got = twin(x, q)
@@ -199,7 +199,7 @@ def test_python_twin_matches_casadi(model: ca.Function) -> None:
 
 def test_python_twin_values(model: ca.Function) -> None:
     """Spot check against the closed-form model, independent of CasADi's evaluation."""
-    twin = printer.compile_python(model, "bf_fp")
+    twin = printer_python.compile_python(model, "bf_fp")
     w, th, q = 0.3, 0.2, -0.1
     f, jac = twin([7.0, w, th], [q])
     assert f[0] == pytest.approx(-V_D * math.tan(th) + w / math.cos(th), rel=1e-15)
@@ -224,7 +224,7 @@ def test_c_compiles_strict(cc: str, single: bool, tmp_path: Path) -> None:
 @pytest.mark.parametrize("cc", COMPILERS)
 def test_c_double_bitwise_equals_python(cc: str, model: ca.Function, tmp_path: Path) -> None:
     c_fn = c_caller(build_shared(cc, model, "bf_fp", tmp_path, False), model, "bf_fp", False)
-    twin = printer.compile_python(model, "bf_fp")
+    twin = printer_python.compile_python(model, "bf_fp")
     for x, q in random_inputs(1000):
         c_res = c_fn(x, q)
         p_res = twin(x, q)
@@ -237,7 +237,7 @@ def test_c_double_bitwise_equals_python(cc: str, model: ca.Function, tmp_path: P
 @pytest.mark.parametrize("cc", COMPILERS)
 def test_c_float_close_to_python(cc: str, model: ca.Function, tmp_path: Path) -> None:
     c_fn = c_caller(build_shared(cc, model, "bf_fp", tmp_path, True), model, "bf_fp", True)
-    twin = printer.compile_python(model, "bf_fp")
+    twin = printer_python.compile_python(model, "bf_fp")
     worst = 0.0
     for x, q in random_inputs(1000):
         x32, q32 = f32(x), f32(q)
@@ -252,7 +252,7 @@ def test_c_float_close_to_python(cc: str, model: ca.Function, tmp_path: Path) ->
 def test_all_ops_c_python_casadi(cc: str, tmp_path: Path) -> None:
     fn = all_ops_model()
     c_fn = c_caller(build_shared(cc, fn, "bf_all", tmp_path, False), fn, "bf_all", False)
-    twin = printer.compile_python(fn, "bf_all")
+    twin = printer_python.compile_python(fn, "bf_all")
     rng = np.random.default_rng(7)
     for _ in range(300):
         a = float(rng.uniform(-2.0, 2.0))
@@ -283,7 +283,7 @@ def test_fmin_fmax_sign_special_values(cc: str, tmp_path: Path) -> None:
     """
     fn = minmax_model()
     c_fn = c_caller(build_shared(cc, fn, "bf_mm", tmp_path, False), fn, "bf_mm", False)
-    twin = printer.compile_python(fn, "bf_mm")
+    twin = printer_python.compile_python(fn, "bf_mm")
     special = [0.0, -0.0, math.nan, math.inf, -math.inf, 1.0, -2.0]
     for a in special:
         for b in special:
@@ -308,12 +308,12 @@ def test_unused_input_is_voided() -> None:
 
 
 def test_deterministic(model: ca.Function) -> None:
-    c1, p1 = printer.print_c(model, "bf_fp"), printer.print_python(model, "bf_fp")
+    c1, p1 = printer.print_c(model, "bf_fp"), printer_python.print_python(model, "bf_fp")
     assert printer.print_c(model, "bf_fp") == c1
-    assert printer.print_python(model, "bf_fp") == p1
+    assert printer_python.print_python(model, "bf_fp") == p1
     fresh = vertical_plane_model()  # new symbols, new graph, same text
     assert printer.print_c(fresh, "bf_fp") == c1
-    assert printer.print_python(fresh, "bf_fp") == p1
+    assert printer_python.print_python(fresh, "bf_fp") == p1
     assert printer.statements(fresh) == printer.statements(model)
 
 
@@ -327,7 +327,7 @@ def test_structural_zeros_written(model: ca.Function) -> None:
         assert f"    jac[{j}] = w" in code
     zero_stmts = [s for s in printer.statements(model) if s.op == "zero"]
     assert [(s.port, s.offset) for s in zero_stmts] == [(1, j) for j in zeros]
-    _, jac = printer.compile_python(model, "bf_fp")([1.0, 0.3, 0.2], [0.1])
+    _, jac = printer_python.compile_python(model, "bf_fp")([1.0, 0.3, 0.2], [0.1])
     assert [jac[j] for j in zeros] == [0.0] * len(zeros)
     assert all(jac[j] != 0.0 for j in (1, 2, 4, 5))
 
@@ -349,7 +349,7 @@ def test_literals_are_floating() -> None:
     code = printer.print_c(fn, "lits")
     assert "BF_R(3.0)" in code and "BF_R(1e+22)" in code and "BF_R(INFINITY)" in code
     assert "BF_R(9.9999999999999995e-08)" in code
-    twin = printer.compile_python(fn, "lits")
+    twin = printer_python.compile_python(fn, "lits")
     assert twin([2.0]) == ([6.0, 2e22, 2e-7, math.inf],)
 
 
@@ -358,7 +358,7 @@ def test_unsupported_op_raises() -> None:
     with pytest.raises(printer.PrintError, match="OP_ERF"):
         printer.print_c(ca.Function("g", [a], [ca.erf(a)]), "g")
     with pytest.raises(printer.PrintError, match="OP_ERF"):
-        printer.compile_python(ca.Function("g", [a], [ca.erf(a)]), "g")
+        printer_python.compile_python(ca.Function("g", [a], [ca.erf(a)]), "g")
     assert issubclass(printer.PrintError, ValueError)
 
 
@@ -382,5 +382,5 @@ def test_names_sanitised() -> None:
     code = printer.print_c(fn, "n")
     assert "static void n(const bf_real *x_in, const bf_real *w0_, bf_real *lambda_," in code
     assert "bf_real *out_1_)" in code
-    twin = printer.compile_python(fn, "n")
+    twin = printer_python.compile_python(fn, "n")
     assert twin([2.0], [3.0]) == ([6.0], [5.0])

@@ -14,12 +14,8 @@ from bottomfollow.designer.seabed import (
     cut_transect,
     load_grid,
 )
-from bottomfollow.designer.seabed.analysis import (
-    along_track_spectrum,
-    candidates,
-    slope_statistics,
-    survey_cuts,
-)
+from bottomfollow.designer.seabed.analysis import candidates, survey_cuts
+from bottomfollow.designer.seabed.relief import along_track_spectrum, slope_statistics
 
 WAVELENGTH = 25.0  # m, synthetic sinusoid
 AMPLITUDE = 1.0  # m

@@ -15,7 +15,8 @@ import math
 from collections.abc import Callable, Sequence
 from functools import cache
 
-from ...codegen.printer import compile_python, print_c
+from ...codegen.printer import print_c
+from ...codegen.printer_python import compile_python
 from ..model import fp_function
 
 #: Name of the printed function (C and Python).

@@ -6,6 +6,9 @@ Modules, from the bottom up:
 * :mod:`.io` -- transect files (CSV ``x_m,depth_m``);
 * :mod:`.grid` -- bathymetry grids (``.npz``), straight and random cuts;
 * :mod:`.catalogue` -- the measured seabeds shipped with the package, by name;
+* :mod:`.readers`, :mod:`.survey` -- survey files (BAG, GeoTIFF, XYZ) into grids;
+* :mod:`.relief`, :mod:`.analysis` -- spectra and slopes of cuts; the followable band and
+  the exo-system's candidates;
 * :mod:`.families` -- synthetic families (sand waves, boulders, ramps, steps, ...);
 * :mod:`.spec` -- the ``--seabed SEABED`` specifications of the command line;
 * :mod:`.fourier` -- least-squares Fourier series of a window (the paper's Fig. 3).

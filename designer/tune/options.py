@@ -12,7 +12,8 @@ import numpy as np
 
 from ..config import Config, ConfigError
 from ..seabed import Grid, Seabed
-from ..seabed.analysis import FollowBand, Spectrum
+from ..seabed.analysis import FollowBand
+from ..seabed.relief import Spectrum
 from ..sim import sensors as sns
 from ..strictjson import clean
 

@@ -26,12 +26,11 @@ from ..config import Config, ConfigError
 from ..seabed import Grid, Seabed, SeabedError
 from ..seabed.analysis import (
     FollowBand,
-    Spectrum,
-    along_track_spectrum,
     candidates,
     followable_band,
     survey_cuts,
 )
+from ..seabed.relief import Spectrum, along_track_spectrum
 from ..seabed.survey import read_survey
 from ..sim import sensors as sns
 from ..sim.controllers import make_controller
