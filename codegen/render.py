@@ -3,7 +3,8 @@
 :func:`render_params` takes the controller parameters (numbers, lists and
 strings: :func:`bottomfollow.designer.controller.params.controller_params`, the
 same data the Python reference runs on); the templates in ``templates/`` only
-loop over it. This package knows nothing of the design pipeline. Output is
+loop over it. The comments of the parameter macros are its ``c_docs`` (macro ->
+text, from the table of parameters). This package knows nothing of the design pipeline. Output is
 deterministic (no timestamps, floats printed with 17 significant digits), so
 rendering the same design twice gives byte-identical files.
 """
@@ -163,6 +164,7 @@ def render_params(params: dict[str, Any]) -> dict[str, str]:
         "build_id": build_id(params),
         "flags": _flag_rows(params),
         "state": _state_rows(params),
+        "doc": params["c_docs"],
         "version_string": (f"bottomfollow {_safe(params['version'])} "
                            f"{_safe(params['name'])} {digest[:16]}"),
     }

@@ -402,12 +402,29 @@ def config_keys() -> list[str]:
 
 
 def c_comment(c_name: str) -> str:
-    """The one-line comment of the C macro ``c_name``: meaning and unit of the rows that
-    become it (for the templates)."""
+    """The one-line comment of the C macro or array ``c_name``: the rows that become it,
+    each as ``from NAME (UNIT): MEANING`` (the unit is the row's, which the C may convert
+    to SI: degrees to radians).
+
+    Raises
+    ------
+    KeyError
+        If no row becomes ``c_name``.
+    ValueError
+        If the text would end a C comment.
+    """
     rows = [p for p in PARAMETERS if p.c_name == c_name]
     if not rows:
         raise KeyError(f"{c_name} is in no row of the parameter table")
-    return "; ".join(f"{p.meaning} ({p.unit}) [{p.name}]" for p in rows)
+    text = "; ".join(f"from {p.name} ({p.unit}): {p.meaning}" for p in rows)
+    if "*/" in text or "\n" in text:
+        raise ValueError(f"the comment of {c_name} would end a C comment or a line")
+    return text
+
+
+def c_comments() -> dict[str, str]:
+    """:func:`c_comment` of every C name of the table, for the templates (plain data)."""
+    return {name: c_comment(name) for name in sorted({p.c_name for p in PARAMETERS if p.c_name})}
 
 
 def _fmt(value: Any) -> str:

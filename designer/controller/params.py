@@ -11,7 +11,7 @@ import numpy as np
 
 from ...codegen.render import canonical_json, params_digest
 from ..config import CollocationMethod
-from ..config.parameters import constant
+from ..config.parameters import c_comments, constant
 from ..design.clearance import THETA_EST_MAX_DEG, clearance_params
 from ..design.range_observer import range_params
 from ..model import fp_parameters
@@ -69,7 +69,7 @@ def member_length(n: int | str | None, n_xi: int, hist: int) -> int:
     return {"n_xi": n_xi, "n_xi2": n_xi * n_xi, "hist2": 2 * hist}.get(str(n), None) or int(n)
 
 #: Schema version of :func:`controller_params`.
-PARAMS_SCHEMA = 5
+PARAMS_SCHEMA = 6
 # The compiled-in constants; values, units and reasons: designer/config/parameters.py.
 #: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.
 DEPTH_MAX = constant("DEPTH_MAX")
@@ -266,6 +266,7 @@ def controller_params(design: Any) -> dict[str, Any]:
         "clearance": clr,
         "flags": dict(FLAGS),
         "flag_docs": dict(FLAG_DOCS),
+        "c_docs": c_comments(),
         "table": _table_params(design.table),
     }
 
