@@ -29,11 +29,13 @@ from bottomfollow.designer.config.parameters import (
     PARAMETERS,
     Kind,
     c_comment,
+    c_comments,
     config_keys,
     constant,
     markdown,
 )
 from bottomfollow.designer.controller import params as controller_params_module
+from bottomfollow.designer.controller.emit import render_controller
 from bottomfollow.designer.design import range_observer
 from bottomfollow.designer.design.range_observer import range_params
 from bottomfollow.designer.instruments import from_config
@@ -224,6 +226,43 @@ def test_constants_are_the_controllers(default_design: Any) -> None:
     assert "deeper than any AUV rating" in c_comment("BF_DEPTH_MAX")
     with pytest.raises(KeyError):
         c_comment("BF_NO_SUCH_MACRO")
+
+
+def _c_comments_of(text: str) -> dict[str, str]:
+    """Name -> comment of every ``#define NAME value  /* comment */`` of ``text`` and of
+    every ``static const`` array whose line follows a one-line comment."""
+    out = {}
+    lines = text.splitlines()
+    for i, line in enumerate(lines):
+        m = re.match(r"#define (\w+) .*?  /\* (.*) \*/$", line)
+        if m:
+            out[m.group(1)] = m.group(2)
+        m = re.match(r"static const \w+ (\w+)\[", line)
+        prev = re.match(r"/\* (.*) \*/$", lines[i - 1])
+        if m and prev:
+            out[m.group(1)] = prev.group(1)
+    return out
+
+
+@pytest.mark.parametrize("which", ["default_design", "sinusoid_design"])
+def test_c_comments_are_the_tables(which: str, request: pytest.FixtureRequest) -> None:
+    """Every C macro or array of a table row carries :func:`c_comment` (passed to the
+    templates as ``c_docs``); the switches are ``#if`` on ``range_observer.tracker``."""
+    design = request.getfixturevalue(which)
+    files = render_controller(design)
+    found = _c_comments_of(files["bf_controller.h"] + "\n" + files["bf_controller.c"])
+    defined = {n: c for n, c in c_comments().items() if n in found}
+    assert len(defined) >= 40  # BF_TAB_* depend on the table; BF_SPREAD is no macro
+    for name, comment in defined.items():
+        assert found[name] == comment, name
+    c = files["bf_controller.c"]
+    on = design.cfg.range_observer.tracker
+    assert f"#define BF_TRACKER {int(on)}  " in c
+    assert "#if BF_TRACKER\n" in c
+    # no `if` on a compile-time constant
+    assert not re.search(r"if \((kf && )?BF_(TRACKER|HALF_BEAM|SIDELOBE|TRK_SHRINK2)\b", c)
+    assert "BF_RANGE_VERTICAL ?" not in c
+    assert ("bf_trk_update(c, d, zpt, r2);" in c) and (c.count("#if BF_TRACKER") >= 5)
 
 
 def test_tracker_switch_and_the_old_zero() -> None:
