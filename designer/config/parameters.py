@@ -11,7 +11,8 @@ What is generated from the table:
 * ``docs/parameters.md``, by ``python3 -m bottomfollow.designer.config.parameters >
   docs/parameters.md`` (``tests/test_parameters.py`` checks that the committed file
   is the command's output; ``BF_UPDATE_GOLDEN=1`` rewrites it);
-* the one-line comments of the C constants (:func:`c_comment`).
+* the one-line comments of the C constants (:func:`c_comment`; :func:`c_comments`
+  gives them all, which the controller parameters pass to the templates as ``c_docs``).
 
 ``tests/test_parameters.py`` checks that every configuration key is listed once,
 that every listed test exists, that every stated numeric range is the loader's,

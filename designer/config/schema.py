@@ -433,7 +433,7 @@ class RangeObserver:
         of the seabed below the vehicle, its depth and its slope, fed the same placed
         echoes, whose slope replaces the exo-state's in the law's lookup (the
         feed-forward ``pi(eta2)``, ``alpha(eta2)``). ``false``: no tracker, the law
-        uses the exo-state's slope (``BF_TRACKER`` 0 in the C).
+        uses the exo-state's slope (compiled out of the C: ``#if BF_TRACKER``).
     tracker_slope_noise : float
         The tracker's slope is a random walk in the distance travelled, of this
         intensity (std of the slope's change over one metre, 1/sqrt(m)): a seabed of

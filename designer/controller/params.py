@@ -167,7 +167,9 @@ def controller_params(design: Any) -> dict[str, Any]:
         ``l1 = L1[:, 0]``, ``l2 = L2[:, 1]``, the seabed-observer matrices
         ``M2``, ``m2``, ``dtM2S = dt M2 S``, the limits, the flag bits,
         ``table`` (the regulator lookup table) and ``range`` (the echo-sounder
-        path, :func:`bottomfollow.designer.design.range_observer.range_params`).
+        path, :func:`bottomfollow.designer.design.range_observer.range_params`) and
+        ``c_docs`` (the comment of each C parameter macro, from the table of
+        parameters: :func:`bottomfollow.designer.config.parameters.c_comments`).
 
     Raises
     ------
