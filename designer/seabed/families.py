@@ -71,24 +71,27 @@ def _periodic_trapezoid(x: FloatArray, up: float, down: float, height: float,
     run_up, run_down = height / up, height / down
     period = run_up + top + run_down + bottom
     s = np.mod(np.maximum(x - lead, 0.0), period)
-    h = np.where(s < run_up, s * up,
-                 np.where(s < run_up + top, height,
-                          np.where(s < run_up + top + run_down,
-                                   height - (s - run_up - top) * down, 0.0)))
-    return np.where(x < lead, 0.0, h)
+    # before the lead s = 0, where the train is at its base
+    return np.where(s < run_up, s * up,
+                    np.where(s < run_up + top, height,
+                             np.where(s < run_up + top + run_down,
+                                      height - (s - run_up - top) * down, 0.0)))
+
+
+def _ramp_train(x: FloatArray, p: dict[str, float], slope_deg: float) -> FloatArray:
+    """Up by ``height`` at ``slope_deg``, a plateau, down at ``slope_deg``, a plateau, ..."""
+    t = math.tan(math.radians(slope_deg))
+    return p["depth"] - _periodic_trapezoid(x, t, t, p["height"], p["plateau"], p["plateau"],
+                                            p["lead"])
 
 
 def _ramps(x: FloatArray, p: dict[str, float]) -> FloatArray:
-    t = math.tan(math.radians(p["slope_deg"]))
-    return p["depth"] - _periodic_trapezoid(x, t, t, p["height"], p["plateau"], p["plateau"],
-                                            p["lead"])
+    return _ramp_train(x, p, p["slope_deg"])
 
 
 def _steps(x: FloatArray, p: dict[str, float]) -> FloatArray:
     # a step is a ramp of 80 degrees (vertical within the sampling)
-    t = math.tan(math.radians(80.0))
-    return p["depth"] - _periodic_trapezoid(x, t, t, p["height"], p["plateau"], p["plateau"],
-                                            p["lead"])
+    return _ramp_train(x, p, 80.0)
 
 
 def _seamounts(x: FloatArray, p: dict[str, float]) -> FloatArray:

@@ -26,6 +26,7 @@ _SPACING_RTOL = 1e-6
 
 
 def positive_float(value: object, what: str, label: str) -> float:
+    """``value`` as a finite float > 0; SeabedError naming ``label`` and ``what`` otherwise."""
     try:
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
