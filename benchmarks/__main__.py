@@ -21,10 +21,10 @@ Runs, in order:
    also ``benchmarks/results/safety.{json,md}``, ``safety_quick.*`` with ``--quick``,
    where its checks are reported without a target: 33 draws are no verdict).
 
-Writes ``benchmarks/results/results.json`` (every figure, the raw data and
-the machine), ``benchmarks/results/results.md`` (the table) and
-``benchmarks/results/design_timing.json`` (as ``python -m
-benchmarks.design_timing``), and prints the table. ``--quick`` (CI, seconds):
+Writes ``results.json`` (every figure, the raw data and the machine),
+``results.md`` (the table) and ``design_timing.json`` (as ``python -m
+benchmarks.design_timing``), all three in ``--out`` (default
+``benchmarks/results``), and prints the table. ``--quick`` (CI, seconds):
 N = 1 only, a coarse grid sweep, short C runs with gcc only, a 4-run
 Monte Carlo extrapolated to 100 runs, 3 repeats of each CLI start-up and
 the quick safety campaign (33 draws).
@@ -94,8 +94,9 @@ def _guarded(name: str, fn: Callable[[], Section]) -> Section:
     return sec
 
 
-def design_section(Ns: tuple[int, ...], designs: dict[int, Any]) -> Section:
-    """Design time per stage; fills ``designs`` (N -> Design) for the later parts."""
+def design_section(Ns: tuple[int, ...], designs: dict[int, Any], out: Path) -> Section:
+    """Design time per stage; fills ``designs`` (N -> Design) for the later parts and
+    writes ``OUT/design_timing.json``."""
     sec = Section("design")
     rows = []
     for N in Ns:
@@ -120,7 +121,7 @@ def design_section(Ns: tuple[int, ...], designs: dict[int, Any]) -> Section:
                 f"off-grid <= {tgt:g}" if tgt else "",
                 verdict(res["test"] <= tgt) if tgt else "")
     sec.data = {"rows": rows}
-    path = design_timing.write_json(rows)
+    path = design_timing.write_json(rows, out)
     sec.notes.append(f"also written: {path}")
     return sec
 
@@ -222,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     _say(f"[benchmarks] machine: {machine_line(machine)}")
     designs: dict[int, Any] = {}
     Ns = (1,) if args.quick else (1, 2, 3)
-    sections = [_guarded("design", lambda: design_section(Ns, designs))]
+    sections = [_guarded("design", lambda: design_section(Ns, designs, args.out))]
     sections.append(_guarded("grid", lambda: design_grid.run(args.out, quick=args.quick)))
     with tempfile.TemporaryDirectory(prefix="bf_bench_") as tmp:
         sections += c_sections(designs, args.quick, Path(tmp))

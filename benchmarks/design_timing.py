@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 from typing import cast
 
+from benchmarks.common import RESULTS_DIR
 from bottomfollow.designer.config import Config, Exo, GainMode, default_config
 from bottomfollow.designer.design import Design, run_design
 
@@ -69,10 +70,9 @@ def table_lines(rows: list[dict[str, object]]) -> list[str]:
     return lines
 
 
-def write_json(rows: list[dict[str, object]]) -> Path:
-    """Write ``benchmarks/results/design_timing.json``; return its path."""
-    out = Path(__file__).resolve().parent / "results"
-    out.mkdir(exist_ok=True)
+def write_json(rows: list[dict[str, object]], out: Path = RESULTS_DIR) -> Path:
+    """Write ``OUT/design_timing.json`` (default ``benchmarks/results``); return its path."""
+    out.mkdir(parents=True, exist_ok=True)
     path = out / "design_timing.json"
     path.write_text(json.dumps(
         {"machine": platform.platform(), "python": sys.version.split()[0], "rows": rows},

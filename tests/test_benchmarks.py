@@ -53,14 +53,15 @@ def _ok(name: str) -> Section:
 def stub_benchmarks(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
     """Every part of the quick run replaced by a passing stub; returns the stubs' table."""
     parts: dict[str, Any] = {
-        "design": lambda Ns, designs: (designs.update({1: object()}), _ok("design"))[1],
+        "design": lambda Ns, designs, out: (designs.update({1: object()}), _ok("design"))[1],
         "grid": lambda out, quick: _ok("grid"),
         "c": lambda designs, quick, work: [_ok("C step N=1")],
         "simulation": lambda design, quick: _ok("simulation"),
         "cli": lambda quick: _ok("cli"),
         "safety": lambda quick, out: _ok("safety"),
     }
-    monkeypatch.setattr(runner, "design_section", lambda Ns, d: parts["design"](Ns, d))
+    monkeypatch.setattr(runner, "design_section",
+                        lambda Ns, d, out: parts["design"](Ns, d, out))
     monkeypatch.setattr(runner.design_grid, "run", lambda out, quick: parts["grid"](out, quick))
     monkeypatch.setattr(runner, "c_sections", lambda d, q, w: parts["c"](d, q, w))
     monkeypatch.setattr(runner.simulation, "run", lambda d, quick: parts["simulation"](d, quick))
