@@ -30,27 +30,43 @@ Calling convention (both back ends)
 
 Operations
 ----------
-=============  ===============================  ==============================
-CasADi op      C (``math_prefix="BF_"``)        Python
-=============  ===============================  ==============================
-OP_ASSIGN      ``a``                            ``a``
-OP_ADD         ``a + b``                        ``a + b``
-OP_SUB         ``a - b``                        ``a - b``
-OP_MUL         ``a * b``                        ``a * b``
-OP_DIV         ``a / b``                        ``a / b``
-OP_NEG         ``-a``                           ``-a``
-OP_INV         ``BF_R(1.0) / a``                ``1.0 / a``
-OP_SQ          ``a * a``                        ``a * a``
-OP_TWICE       ``a + a``                        ``a + a``
-OP_SIGN        ``a < 0 ? -1 : a > 0 ? 1 : a``   same, conditional expression
-OP_SIN ...     ``BF_SIN(a)`` (COS, TAN, FABS,   ``math.sin(a)`` ..., ``abs(a)``
-               SQRT, EXP, LOG likewise)
-OP_ATAN2       ``BF_ATAN2(a, b)``               ``math.atan2(a, b)``
-OP_FMIN        ``BF_FMIN(a, b)``                ``b if b < a or a != a else a``
-OP_FMAX        ``BF_FMAX(a, b)``                ``b if b > a or a != a else a``
-OP_POW,        ``BF_POW(a, b)``                 ``math.pow(a, b)``
+===============  ===============================  ==============================
+CasADi op        C (``math_prefix="BF_"``)        Python
+===============  ===============================  ==============================
+OP_ASSIGN        ``a``                            ``a``
+OP_ADD           ``a + b``                        ``a + b``
+OP_SUB           ``a - b``                        ``a - b``
+OP_MUL           ``a * b``                        ``a * b``
+OP_DIV           ``a / b``                        ``a / b``
+OP_NEG           ``-a``                           ``-a``
+OP_INV           ``BF_R(1.0) / a``                ``1.0 / a``
+OP_SQ            ``a * a``                        ``a * a``
+OP_TWICE         ``a + a``                        ``a + a``
+OP_SIGN          ``a < 0 ? -1 : a > 0 ? 1 : a``   same, conditional expression
+OP_SIN ...       ``BF_SIN(a)`` (COS, TAN, FABS,   ``math.sin(a)`` ..., ``abs(a)``
+                 SQRT, EXP, LOG likewise)
+OP_ATAN2         ``BF_ATAN2(a, b)``               ``math.atan2(a, b)``
+OP_FMIN          ``BF_FMIN(a, b)``                ``b if b < a or a != a else a``
+OP_FMAX          ``BF_FMAX(a, b)``                ``b if b > a or a != a else a``
+OP_POW,          ``BF_POW(a, b)``                 ``math.pow(a, b)``
 OP_CONSTPOW
-=============  ===============================  ==============================
+OP_LT            ``(a < b ? 1 : 0)``              ``1.0 if a < b else 0.0``
+OP_LE            ``(a <= b ? 1 : 0)``             ``1.0 if a <= b else 0.0``
+OP_EQ            ``(a == b ? 1 : 0)``             ``1.0 if a == b else 0.0``
+OP_NE            ``(a != b ? 1 : 0)``             ``1.0 if a != b else 0.0``
+OP_NOT           ``(a == 0 ? 1 : 0)``             ``1.0 if a == 0.0 else 0.0``
+OP_AND           ``(a != 0 && b != 0 ? 1 : 0)``   same, with ``and``
+OP_OR            ``(a != 0 || b != 0 ? 1 : 0)``   same, with ``or``
+OP_IF_ELSE_ZERO  ``(a != 0 ? b : 0)``             ``b if a != 0.0 else 0.0``
+===============  ===============================  ==============================
+
+Comparisons and logic give the real ``1`` or ``0``, as CasADi's evaluation
+does, and a NaN operand compares as C and Python compare it (false, except
+``!=``). ``casadi.if_else(c, x, y)`` on SX is ``if_else_zero(c, x) +
+if_else_zero(!c, y)``: both branches are evaluated, so a branch that is not
+taken must still be finite where it is evaluated (``if_else_zero`` returns 0
+for a non-taken infinity or NaN, but a division by zero inside it raises in
+the Python twin).
 
 ``OP_ATAN2(a, b)`` is ``atan2(y=a, x=b)``, as in C. ``OP_TWICE`` is printed as
 ``a + a`` (bitwise equal to ``2 * a``). The Python ``fmin``/``fmax`` follow
@@ -222,6 +238,14 @@ _CASADI_OPS: dict[int, tuple[str, int]] = {
     ca.OP_FMAX: ("fmax", 2),
     ca.OP_POW: ("pow", 2),
     ca.OP_CONSTPOW: ("pow", 2),
+    ca.OP_LT: ("lt", 2),
+    ca.OP_LE: ("le", 2),
+    ca.OP_EQ: ("eq", 2),
+    ca.OP_NE: ("ne", 2),
+    ca.OP_NOT: ("not", 1),
+    ca.OP_AND: ("and", 2),
+    ca.OP_OR: ("or", 2),
+    ca.OP_IF_ELSE_ZERO: ("if_else_zero", 2),
 }
 
 #: Neutral arithmetic op names, sorted.
@@ -243,6 +267,10 @@ _MATH_CALLS: dict[str, str] = {
 }
 
 _C_INFIX = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
+
+#: Comparisons, neutral name -> the operator of both languages; the result is
+#: the real 1 or 0, as CasADi's.
+_COMPARE = {"lt": "<", "le": "<=", "eq": "==", "ne": "!="}
 
 
 def _op_name(code: int) -> str:
@@ -438,6 +466,16 @@ def _c_expr(s: Statement, math_prefix: str, literal: str) -> str:
         return f"({a[0]} < {zero} ? -{one} : ({a[0]} > {zero} ? {one} : {a[0]}))"
     if s.op in _MATH_CALLS:
         return f"{math_prefix}{_MATH_CALLS[s.op]}({', '.join(a)})"
+    zero, one = f"{literal}(0.0)", f"{literal}(1.0)"
+    if s.op in _COMPARE:
+        return f"({a[0]} {_COMPARE[s.op]} {a[1]} ? {one} : {zero})"
+    if s.op == "not":
+        return f"({a[0]} == {zero} ? {one} : {zero})"
+    if s.op in ("and", "or"):
+        joint = "&&" if s.op == "and" else "||"
+        return f"({a[0]} != {zero} {joint} {a[1]} != {zero} ? {one} : {zero})"
+    if s.op == "if_else_zero":
+        return f"({a[0]} != {zero} ? {a[1]} : {zero})"
     raise PrintError(f"no C form for op {s.op!r}")  # pragma: no cover - table is complete
 
 

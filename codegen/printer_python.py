@@ -18,6 +18,7 @@ import casadi as ca
 
 from .printer import (
     _C_INFIX,
+    _COMPARE,
     PrintError,
     Statement,
     _check_name,
@@ -72,6 +73,14 @@ def _py_expr(s: Statement) -> str:
         return f"-1.0 if {a[0]} < 0.0 else (1.0 if {a[0]} > 0.0 else {a[0]})"
     if s.op in _PY_CALLS:
         return _PY_CALLS[s.op].format(*a)
+    if s.op in _COMPARE:
+        return f"1.0 if {a[0]} {_COMPARE[s.op]} {a[1]} else 0.0"
+    if s.op == "not":
+        return f"1.0 if {a[0]} == 0.0 else 0.0"
+    if s.op in ("and", "or"):
+        return f"1.0 if {a[0]} != 0.0 {s.op} {a[1]} != 0.0 else 0.0"
+    if s.op == "if_else_zero":
+        return f"{a[1]} if {a[0]} != 0.0 else 0.0"
     raise PrintError(f"no Python form for op {s.op!r}")  # pragma: no cover
 
 

@@ -89,6 +89,14 @@ def all_ops_model() -> ca.Function:
         b**a,
         b**2.5,
         ca.SX(1e-300) * v[0] + ca.SX(12345678.0) * v[1],
+        a < b,
+        a <= v[0],
+        a == b,
+        a != v[1],
+        ca.logic_not(a < 0),
+        ca.logic_and(a < b, v[0] > 0),
+        ca.logic_or(a > 1, v[1] < 0),
+        ca.if_else(a > v[0], a * b, -b),
     )
     mat = ca.SX.zeros(2, 3)
     mat[0, 2] = a * v[1]
@@ -293,6 +301,36 @@ def test_fmin_fmax_sign_special_values(cc: str, tmp_path: Path) -> None:
                 assert c_out[:2] == p_out[:2] == [0.0, 0.0]  # == ignores the sign
                 c_out, p_out = c_out[2:], p_out[2:]
             assert all(same_bits(c, p) for c, p in zip(c_out, p_out, strict=True)), (a, b)
+
+
+def logic_model() -> ca.Function:
+    a = ca.SX.sym("a")
+    b = ca.SX.sym("b")
+    return ca.Function("logic", [a, b], [ca.vertcat(
+        a < b, a <= b, a == b, a != b, ca.logic_not(a), ca.logic_and(a, b), ca.logic_or(a, b),
+        ca.if_else(a, b, 2.0), ca.if_else(a < b, a, b))])
+
+
+@needs_cc
+@pytest.mark.parametrize("cc", COMPILERS)
+def test_logic_special_values(cc: str, tmp_path: Path) -> None:
+    """Comparisons, logic and if-else on NaN, signed zeros and infinities.
+
+    C, the Python twin and CasADi's own evaluation give the same results, bit for
+    bit (the twin and the C) and by value (CasADi; NaN where CasADi gives NaN).
+    """
+    fn = logic_model()
+    c_fn = c_caller(build_shared(cc, fn, "bf_logic", tmp_path, False), fn, "bf_logic", False)
+    twin = printer_python.compile_python(fn, "bf_logic")
+    special = [0.0, -0.0, math.nan, math.inf, -math.inf, 1.0, -2.0]
+    for a in special:
+        for b in special:
+            (c_out,) = c_fn([a], [b])
+            (p_out,) = twin([a], [b])
+            assert all(same_bits(c, p) for c, p in zip(c_out, p_out, strict=True)), (a, b)
+            (r_out,) = casadi_eval(fn, ([a], [b]))
+            for p, r in zip(p_out, r_out, strict=True):
+                assert (math.isnan(p) and math.isnan(r)) or p == r, (a, b, p_out, r_out)
 
 
 def test_all_ops_are_exercised() -> None:
