@@ -153,16 +153,17 @@ def _range_params(cfg: Any) -> str:
     return json.dumps(range_params(cfg, S, float(cfg.sampling.dt_control)), sort_keys=True)
 
 
-def test_range_observer_keys_reach_the_controller() -> None:
-    """Every [range_observer] key changes the echo-sounder path's constants (with an
-    AHRS or, for the no-AHRS pitch noise, without)."""
+@pytest.mark.parametrize("section", ["range_observer", "seabed"])
+def test_range_observer_keys_reach_the_controller(section: str) -> None:
+    """Every [range_observer] and [seabed] key changes the echo-sounder path's constants
+    (with an AHRS or, for the no-AHRS pitch noise, without)."""
     with_ahrs = default_config()
     without = dataclasses.replace(with_ahrs, sensor=Sensor(ahrs=False))
-    for f in dataclasses.fields(with_ahrs.range_observer):
-        v = getattr(with_ahrs.range_observer, f.name)
+    for f in dataclasses.fields(getattr(with_ahrs, section)):
+        v = getattr(getattr(with_ahrs, section), f.name)
         new: Any = (not v) if isinstance(v, bool) else (0.5 * v if v else 0.1)
-        assert any(_range_params(dataclasses.replace(cfg, range_observer=dataclasses.replace(
-            cfg.range_observer, **{f.name: new}))) != _range_params(cfg)
+        assert any(_range_params(dataclasses.replace(cfg, **{section: dataclasses.replace(
+            getattr(cfg, section), **{f.name: new})})) != _range_params(cfg)
             for cfg in (with_ahrs, without)), f.name
 
 
@@ -256,7 +257,7 @@ def test_c_comments_are_the_tables(which: str, request: pytest.FixtureRequest) -
     for name, comment in defined.items():
         assert found[name] == comment, name
     c = files["bf_controller.c"]
-    on = design.cfg.range_observer.tracker
+    on = design.cfg.seabed.slope_walk > 0.0
     assert f"#define BF_TRACKER {int(on)}  " in c
     assert "#if BF_TRACKER\n" in c
     # no `if` on a compile-time constant
@@ -265,18 +266,16 @@ def test_c_comments_are_the_tables(which: str, request: pytest.FixtureRequest) -
     assert ("bf_trk_update(c, d, zpt, r2);" in c) and (c.count("#if BF_TRACKER") >= 5)
 
 
-def test_tracker_switch_and_the_old_zero() -> None:
-    """``range_observer.tracker`` is the switch; the old ``tracker_slope_noise = 0``
-    reads as ``tracker = false``; ``tracker = true`` with a zero noise is an error."""
-    assert default_config().range_observer.tracker
-    assert not load_config("paper_sinusoid").range_observer.tracker
-    old = from_dict({"range_observer": {"tracker_slope_noise": 0.0}})
-    assert not old.range_observer.tracker
-    assert not json.loads(_range_params(old))["tracker"]
+def test_tracker_follows_from_the_slope_walk() -> None:
+    """The tracker is the filter of the model's slope process: on with ``seabed.slope_walk
+    > 0``, off (compiled out) with none (the sinusoid's model); the old hand-set keys of
+    ``[range_observer]`` are errors naming the field and what replaces it."""
     assert json.loads(_range_params(default_config()))["tracker"]
-    with pytest.raises(ConfigError, match="tracker = false") as err:
-        from_dict({"range_observer": {"tracker_slope_noise": 0.0, "tracker": True}})
-    assert err.value.field == "range_observer.tracker_slope_noise"
-    with pytest.raises(ConfigError) as err:
-        from_dict({"range_observer": {"tracker": 0}})
-    assert err.value.field == "range_observer.tracker"
+    assert load_config("paper_sinusoid").seabed.slope_walk == 0.0
+    assert not json.loads(_range_params(load_config("paper_sinusoid")))["tracker"]
+    assert not json.loads(_range_params(from_dict({"seabed": {"slope_walk": 0.0}})))["tracker"]
+    for key in ("tracker", "tracker_slope_noise", "process_gain", "sigma_min_m",
+                "harmonic_damping"):
+        with pytest.raises(ConfigError, match=r"\[seabed\]") as err:
+            from_dict({"range_observer": {key: 0.0}})
+        assert err.value.field == f"range_observer.{key}"

@@ -62,13 +62,23 @@ def test_steady_state_covariance_is_the_dare_solution() -> None:
 
 def test_measurement_noise_follows_the_instrument() -> None:
     """R adds the instrument's and the scenario's noises in variance (the regulator's
-    figures): ping2's 0.25 m dominates, the ideal altimeter has the floor and the
-    ``[disturbance]`` noises only."""
-    d, ro = CFG.disturbance, CFG.range_observer
-    ideal = math.sqrt(ro.sigma_min_m ** 2 + d.noise_altitude ** 2 / 3.0 + d.noise_depth ** 2 / 3.0)
-    assert B.agl_noise(CFG, PRESETS["ideal"]) == pytest.approx(ideal, rel=1e-12)
-    ping2 = math.sqrt(ro.sigma_min_m ** 2 + 0.25 ** 2 + d.noise_altitude ** 2 / 3.0
+    figures): ping2's 0.25 m dominates, the ideal altimeter has the seabed model's
+    roughness and the ``[disturbance]`` noises only. The roughness, closed form for the
+    default's ``beta = 2``: ``C (1 / k_lo - 1 / k_hi)``, its AR(1) long-run variance at
+    the ping spacing ``V_d T_ping`` with the correlation length ``1 / k_lo``."""
+    d, sb = CFG.disturbance, CFG.seabed
+    assert sb.roughness_beta == 2.0
+    k_lo = 1.5 * 2.0 * math.pi / CFG.exo.T_x
+
+    def rough(ping_s: float) -> float:
+        a = math.exp(-CFG.mission.V_d * ping_s * k_lo)
+        return sb.roughness_c * (1.0 / k_lo - 1.0 / sb.roughness_k_hi) * (1.0 + a) / (1.0 - a)
+
+    ideal = math.sqrt(rough(CFG.sampling.dt_altimeter) + d.noise_altitude ** 2 / 3.0
                       + d.noise_depth ** 2 / 3.0)
+    assert B.agl_noise(CFG, PRESETS["ideal"]) == pytest.approx(ideal, rel=1e-12)
+    ping2 = math.sqrt(rough(1.0 / PRESETS["ping2"].echo.rate_hz) + 0.25 ** 2
+                      + d.noise_altitude ** 2 / 3.0 + d.noise_depth ** 2 / 3.0)
     assert B.agl_noise(CFG, PRESETS["ping2"]) == pytest.approx(ping2, rel=1e-12)
 
 

@@ -65,15 +65,15 @@ def test_measurement_row_is_the_rotated_exo_output() -> None:
         h = 1e-5
         num = (np.asarray(ref._row(d + h)) @ xi - np.asarray(ref._row(d - h)) @ xi) / (2 * h)
         assert ref._slope(list(xi), d) == pytest.approx(num, rel=1e-6, abs=1e-9)
-    # Phi = exp(S dt) with the harmonic blocks damped by exp(-harmonic_damping dt V_d / T_x)
+    # Phi = exp(S dt) with the harmonic blocks damped by exp(-harmonic_reversion V_d dt)
     dt = cfg.sampling.dt_control
     phi = np.asarray(controller_params(run_design(cfg))["range"]["Phi"])
-    rho = math.exp(-cfg.range_observer.harmonic_damping * dt * cfg.mission.V_d / cfg.exo.T_x)
+    rho = math.exp(-cfg.seabed.harmonic_reversion * dt * cfg.mission.V_d)
     damp = np.diag([1.0] + [rho] * (phi.shape[0] - 1))
     assert rho < 1.0
     assert np.allclose(phi, damp @ expm(np.asarray(model.S) * dt), atol=1e-15)
-    undamped = dataclasses.replace(cfg, range_observer=dataclasses.replace(
-        cfg.range_observer, harmonic_damping=0.0))
+    undamped = dataclasses.replace(cfg, seabed=dataclasses.replace(
+        cfg.seabed, harmonic_reversion=0.0))
     phi0 = np.asarray(controller_params(run_design(undamped))["range"]["Phi"])
     assert np.allclose(phi0, expm(np.asarray(model.S) * dt), atol=1e-15)
 
@@ -253,11 +253,12 @@ def _speed_run(speed: bool, t_final: float = 700.0) -> tuple[ReferenceController
     seabed-estimate error over the last 100 s (m)."""
     cfg = dataclasses.replace(default_config(), name="rng_speed",
                               sensor=Sensor(preset="imagenex852", n_rays=1))
-    ro = dataclasses.replace(cfg.range_observer, process_gain=1e-6, slope_process_gain=1e-6,
-                             mean_process_gain=1e-6, harmonic_damping=0.0)
+    sb = dataclasses.replace(cfg.seabed, harmonic_walk=1e-3, slope_walk=0.0, mean_walk=1e-3,
+                             harmonic_reversion=0.0)
+    ro = cfg.range_observer
     if not speed:
         ro = dataclasses.replace(ro, speed_sigma=0.0, speed_process_gain=0.0)
-    p = controller_params(run_design(dataclasses.replace(cfg, range_observer=ro)))
+    p = controller_params(run_design(dataclasses.replace(cfg, range_observer=ro, seabed=sb)))
     ref = ReferenceController(p)
     dt, V_d, n_ping = float(p["dt"]), float(p["V_d"]), int(p["range"]["spread"])
     T_x, depth = cfg.exo.T_x, 40.0
@@ -295,8 +296,7 @@ def _break_run(tracker: bool) -> dict[str, float]:
     cfg = dataclasses.replace(default_config(), name="rng_break",
                               sensor=Sensor(preset="imagenex852", n_rays=1))
     if not tracker:
-        cfg = dataclasses.replace(cfg, range_observer=dataclasses.replace(
-            cfg.range_observer, tracker=False))
+        cfg = dataclasses.replace(cfg, seabed=dataclasses.replace(cfg.seabed, slope_walk=0.0))
     p = controller_params(run_design(cfg))
     ref = ReferenceController(p)
     dt, V_d, n_ping = float(p["dt"]), float(p["V_d"]), int(p["range"]["spread"])
@@ -347,15 +347,13 @@ def test_echo_loop_with_the_tracker_is_stable() -> None:
 
 
 @pytest.mark.parametrize(("line", "field"), [
-    ("tracker_slope_noise = -0.1", "range_observer.tracker_slope_noise"),
-    ("tracker_depth_noise = 2.0", "range_observer.tracker_depth_noise"),
     ("tracker_shrink = -1", "range_observer.tracker_shrink"),
     ("tracker_slope_sigma = 0", "range_observer.tracker_slope_sigma"),
     ("speed_sigma = -0.1", "range_observer.speed_sigma"),
     ("speed_process_gain = 2.0", "range_observer.speed_process_gain"),
     ("speed_max = 0.0", "range_observer.speed_max"),
-    ("harmonic_damping = -1", "range_observer.harmonic_damping"),
-    ("process_gain = 0.0", "range_observer.process_gain"),
+    ("harmonic_damping = 4.0", "range_observer.harmonic_damping"),
+    ("process_gain = 1e-4", "range_observer.process_gain"),
 ])
 def test_bad_range_observer_config_is_exit_2(line: str, field: str, tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:

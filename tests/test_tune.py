@@ -106,8 +106,15 @@ def test_config_loads_with_the_chosen_design(tuned: Path, survey: Path) -> None:
         "observer_scale", 1.0)
     assert cfg.gains.L2_poles[:3] == tuple(scale * p for p in base.gains.L2_poles)
     assert cfg.safety == base.safety and cfg.vehicle == base.vehicle
-    assert cfg.range_observer.tracker is not ch["label"].endswith("-exo")
-    assert cfg.range_observer.tracker_slope_noise == base.range_observer.tracker_slope_noise
+    # the seabed model: the walks scaled with the observer, no slope process for "-exo",
+    # the roughness fitted to the survey's spectrum above the candidate's band
+    exo_only = ch["label"].endswith("-exo")
+    assert cfg.seabed.slope_walk == (0.0 if exo_only else pytest.approx(
+        scale * base.seabed.slope_walk, rel=1e-12))
+    assert cfg.seabed.mean_walk == pytest.approx(scale * base.seabed.mean_walk, rel=1e-12)
+    assert cfg.range_observer == base.range_observer
+    if ch["label"] != "base":
+        assert cfg.seabed.roughness_c > 0.0 and cfg.seabed.roughness_c != base.seabed.roughness_c
     assert cfg.sensor.preset == "imagenex852"  # designed for the instrument it flew with
 
 

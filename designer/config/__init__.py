@@ -41,6 +41,7 @@ from .schema import (
     RangeObserver,
     Safety,
     Sampling,
+    Seabed,
     Sensor,
     Vehicle,
 )
@@ -66,6 +67,7 @@ __all__ = [
     "Mission",
     "RangeObserver",
     "Safety",
+    "Seabed",
     "Sampling",
     "Sensor",
     "Vehicle",

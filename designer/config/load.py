@@ -32,6 +32,7 @@ from .schema import (
     RangeObserver,
     Safety,
     Sampling,
+    Seabed,
     Sensor,
     Vehicle,
 )
@@ -50,6 +51,26 @@ _SECTIONS: dict[str, type] = {
     "safety": Safety,
     "sensor": Sensor,
     "range_observer": RangeObserver,
+    "seabed": Seabed,
+}
+
+
+#: The ``[range_observer]`` keys that were hand-set gains and now follow from the
+#: ``[seabed]`` model (issue 20, item 1): the message names what replaces each.
+MOVED_TO_SEABED: dict[str, str] = {
+    "process_gain": "removed: the harmonics' process noise follows from [seabed] "
+                    "harmonic_walk (docs/seabed-model.md)",
+    "slope_process_gain": "removed: the slope states' process noise follows from [seabed] "
+                          "harmonic_walk and slope_walk (docs/seabed-model.md)",
+    "mean_process_gain": "removed: the mean depth's process noise follows from [seabed] "
+                         "mean_walk (docs/seabed-model.md)",
+    "sigma_min_m": "removed: the noise beyond the sensor's figures follows from the "
+                   "[seabed] roughness (roughness_c, roughness_beta, roughness_k_hi)",
+    "harmonic_damping": "removed: the harmonics' reversion follows from [seabed] "
+                        "harmonic_reversion (per metre)",
+    "tracker": "removed: the slope tracker follows from [seabed] slope_walk (0: none)",
+    "tracker_slope_noise": "removed: the tracker's slope is the [seabed] slope_walk",
+    "tracker_depth_noise": "removed: the tracker's depth is the [seabed] depth_walk",
 }
 
 
@@ -143,12 +164,13 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
         fields = {f.name for f in dataclasses.fields(cls)}
         kwargs: dict[str, Any] = {}
         for key, v in value.items():
+            if sec == "range_observer" and key in MOVED_TO_SEABED:
+                raise ConfigError(f"{sec}.{key}", MOVED_TO_SEABED[key])
             if key not in fields:
                 known = ", ".join(sorted(fields))
                 raise ConfigError(f"{sec}.{key}", f"unknown key; known keys: {known}")
             kwargs[key] = _convert(sec, key, v, getattr(defaults, key))
         sections[sec] = kwargs
-    _old_tracker_switch(sections.get("range_observer", {}))
     gains_kw = sections.get("gains", {})
     exo = Exo(**sections.get("exo", {}))
     cfg = Config(
@@ -165,16 +187,10 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
         safety=Safety(**sections.get("safety", {})),
         sensor=Sensor(**sections.get("sensor", {})),
         range_observer=RangeObserver(**sections.get("range_observer", {})),
+        seabed=Seabed(**sections.get("seabed", {})),
     )
     validate(cfg)
     return cfg
-
-
-def _old_tracker_switch(kw: dict[str, Any]) -> None:
-    """The documented mapping of the switch before ``range_observer.tracker`` existed:
-    ``tracker_slope_noise = 0`` without ``tracker`` reads as ``tracker = false``."""
-    if "tracker" not in kw and kw.get("tracker_slope_noise") == 0.0:
-        kw["tracker"] = False
 
 
 def _sensor_section(value: dict[str, Any]) -> dict[str, Any]:

@@ -101,7 +101,8 @@ RANGES = _T + "test_stated_ranges_are_enforced"
 REACH = _T + "test_range_observer_keys_reach_the_controller"
 SENSOR_REACH = _T + "test_sensor_keys_reach_the_controller_or_are_marked"
 CONST = _T + "test_constants_are_the_controllers"
-TRACKER = _T + "test_tracker_switch_and_the_old_zero"
+TRACKER = _T + "test_tracker_follows_from_the_slope_walk"
+SEABED = "tests/test_seabed_model.py::test_q_and_r_follow_from_the_model"
 LQR = "tests/test_design_core.py::test_lqr_gains_hurwitz_and_stability_positive"
 
 
@@ -310,14 +311,6 @@ PARAMETERS: tuple[Parameter, ...] = (
     _c("sensor.ahrs", "-", "true or false", "the vehicle has an attitude sensor: the "
        "controller gets a pitch", "tests/test_range.py::test_echo_loop_with_the_tracker_is_stable"),
     # [range_observer]: bf_step_range's Kalman seabed observer (design notes, item 15)
-    _c("range_observer.process_gain", "-", "> 0", "process noise of each harmonic's cosine "
-       "state, per horizon, in box half-widths squared", REACH, "bf_q_dt"),
-    _c("range_observer.mean_process_gain", "-", "> 0", "process noise of the mean depth, "
-       "per horizon, in h_d squared", REACH, "bf_q_dt"),
-    _c("range_observer.slope_process_gain", "-", "> 0", "process noise of each harmonic's "
-       "sine (slope) state, per horizon, in box half-widths squared", REACH, "bf_q_dt"),
-    _c("range_observer.sigma_min_m", "m", "> 0", "range noise assumed on top of the "
-       "sensor's figures (std)", REACH, "BF_SIGMA0"),
     _c("range_observer.floor_sigmas", "-", "> 0", "the altitude floor's seabed: the estimate "
        "this many std shallower", REACH, "BF_FLOOR_SIGMAS"),
     _c("range_observer.gate_sigmas", "-", "> 0", "innovation gate in innovation std (with "
@@ -331,23 +324,34 @@ PARAMETERS: tuple[Parameter, ...] = (
     _c("range_observer.speed_process_gain", "-", "[0, 1]", "variance by which delta may "
        "wander over one horizon", REACH, "BF_SPEED_Q_DT"),
     _c("range_observer.speed_max", "-", "(0, 0.5]", "bound of |delta|", REACH, "BF_SPEED_MAX"),
-    _c("range_observer.harmonic_damping", "-", "[0, 100]", "rate per horizon at which the "
-       "harmonic states revert to zero (0: the exo-system's rotation, the limit)", REACH,
-       "bf_Phi"),
-    _c("range_observer.tracker", "-", "true or false", "the slope tracker: a two-state "
-       "Kalman filter of the seabed's depth and slope below the vehicle whose slope the law "
-       "takes (false: the exo-state's slope)", TRACKER, "BF_TRACKER"),
-    _c("range_observer.tracker_slope_noise", "1/sqrt(m)", "[0, 1]", "std of the tracker's "
-       "slope change over one metre (a random walk in distance)", REACH, "bf_trk_q_dt",
-       note="> 0 with tracker = true; an old config's 0 (no tracker) reads as tracker = "
-       "false"),
-    _c("range_observer.tracker_depth_noise", "m/sqrt(m)", "[0, 1]", "the same for the "
-       "tracker's depth", REACH, "bf_trk_q_dt"),
     _c("range_observer.tracker_slope_sigma", "-", "(0, 10]", "initial std of the tracker's "
        "slope", REACH, "bf_trk_p0"),
     _c("range_observer.tracker_shrink", "-", "[0, 100]", "the law's slope s^3 / (s^2 + "
        "shrink^2 P_ss): a slope within about this many std of zero is taken as none (0: s, "
        "the limit)", REACH, "BF_TRK_SHRINK2"),
+    # [seabed]: the stated seabed model the estimator's Q and R follow from
+    # (docs/seabed-model.md)
+    _c("seabed.mean_walk", "m/sqrt(m)", "[0, 1]", "the mean depth xi_0: a random walk in "
+       "distance of this intensity; its Q (0: a constant)", SEABED, "bf_q_dt"),
+    _c("seabed.harmonic_walk", "m/sqrt(m)", "[0, 1]", "each coefficient of harmonic 1: a "
+       "random walk in distance (harmonic i: / i); its Q (0: known amplitudes)", SEABED,
+       "bf_q_dt"),
+    _c("seabed.harmonic_reversion", "1/m", "[0, 1]", "the harmonics revert to zero at this "
+       "rate per metre (Gauss-Markov in distance); Phi's damping (0: none)", SEABED, "bf_Phi"),
+    _c("seabed.slope_walk", "1/sqrt(m)", "[0, 1]", "the local slope: a random walk in "
+       "distance; Q of the slope states and of the tracker's slope (0: no slope process, "
+       "no tracker)", TRACKER, "BF_TRACKER"),
+    _c("seabed.depth_walk", "m/sqrt(m)", "[0, 1]", "the local depth beyond the slope's "
+       "integral: the tracker's depth Q", SEABED, "bf_trk_q_dt",
+       note="> 0 with slope_walk > 0"),
+    _c("seabed.roughness_c", "m^2 (rad/m)^(beta-1)", "[0, 10]", "the relief ridden over: "
+       "one-sided spectrum C k^-beta above the exo band; its long-run variance is R's "
+       "share (0: none)", SEABED, "BF_SIGMA0"),
+    _c("seabed.roughness_beta", "-", "[0, 6]", "the roughness spectrum's exponent", SEABED,
+       "BF_SIGMA0"),
+    _c("seabed.roughness_k_hi", "rad/m", "(0, 1000]", "top of the roughness band (shorter "
+       "relief is averaged over the footprint)", SEABED, "BF_SIGMA0",
+       note="> (N + 1/2) 2 pi / T_x, the exo band's top"),
     # compiled-in constants of the controller
     _k("THETA_EST_MAX_DEG", 80.0, "deg", ">= limits.theta_max_deg",
        "bound of the pitch estimate: beyond the envelope, below the 90-deg singularity of "

@@ -382,23 +382,6 @@ class RangeObserver:
 
     Attributes
     ----------
-    process_gain : float
-        Scale of the process noise of the cosine state of each harmonic pair (the
-        one that carries the seabed's curvature below the vehicle): harmonic ``i``
-        gets the intensity ``process_gain hw_i^2 V_d / T_x`` (m^2/s), ``hw_i`` the
-        box half-width of that harmonic: its amplitude may wander by
-        ``sqrt(process_gain)`` times its box over one horizon ``T_x``.
-    slope_process_gain : float
-        The same for the sine state, which carries the seabed's slope below the
-        vehicle (``Omega_i xi_b``): a random walk of the slope, which a Fourier
-        series over ``T_x`` can only follow through this noise.
-    mean_process_gain : float
-        The same for ``xi_0``, the mean depth, with the altitude ``h_d`` as its scale
-        (not the box: the mean depth has to follow the trends a Fourier series over
-        ``T_x`` does not hold, a seabed deepening along the track, whatever the box).
-    sigma_min_m : float
-        Range noise (m, std) assumed on top of the sensor's figures (seabed texture
-        and the model's unmodelled wavelengths).
     floor_sigmas : float
         The altitude floor acts on the seabed below the vehicle this many standard
         deviations shallower than its estimate (safety while the filter converges).
@@ -423,27 +406,6 @@ class RangeObserver:
         Variance (-) by which ``delta`` may wander over one horizon ``T_x``.
     speed_max : float
         Bound of ``|delta|`` (-).
-    harmonic_damping : float
-        Rate (per horizon ``T_x``, -) at which the filter's harmonic states revert to
-        zero: the seabed's harmonics as a stationary process around the mean depth,
-        so that a trend is taken by the mean and not by a harmonic pair growing
-        beyond the box with the mean cancelling it. 0: the exo-system's rotation.
-    tracker : bool
-        The slope tracker (design notes, item 15): a second, two-state Kalman filter
-        of the seabed below the vehicle, its depth and its slope, fed the same placed
-        echoes, whose slope replaces the exo-state's in the law's lookup (the
-        feed-forward ``pi(eta2)``, ``alpha(eta2)``). ``false``: no tracker, the law
-        uses the exo-state's slope (compiled out of the C: ``#if BF_TRACKER``).
-    tracker_slope_noise : float
-        The tracker's slope is a random walk in the distance travelled, of this
-        intensity (std of the slope's change over one metre, 1/sqrt(m)): a seabed of
-        planes meeting at breaks, whose slope the feed-forward needs within seconds
-        of a break, while the exo-state's own slope must stay slow (it places the
-        echoes and bounds the floor). Must be > 0 with ``tracker = true``. A
-        configuration that gives ``tracker_slope_noise = 0`` and no ``tracker`` (the
-        switch before ``tracker`` existed) reads as ``tracker = false``.
-    tracker_depth_noise : float
-        The same for the tracker's depth (m/sqrt(m)).
     tracker_slope_sigma : float
         Initial standard deviation of the tracker's slope (-).
     tracker_shrink : float
@@ -454,10 +416,6 @@ class RangeObserver:
         it is. 0: as it is.
     """
 
-    process_gain: float = 1.0e-4
-    mean_process_gain: float = 1.0e-2
-    slope_process_gain: float = 5.0e-2
-    sigma_min_m: float = 0.05
     floor_sigmas: float = 3.0
     gate_sigmas: float = 5.0
     pitch_sigma_deg: float = 5.0
@@ -465,12 +423,66 @@ class RangeObserver:
     speed_sigma: float = 0.01
     speed_process_gain: float = 1.0e-7
     speed_max: float = 0.1
-    harmonic_damping: float = 4.0
-    tracker: bool = True
-    tracker_slope_noise: float = 0.02
-    tracker_depth_noise: float = 0.01
     tracker_slope_sigma: float = 0.5
     tracker_shrink: float = 1.0
+
+
+@dataclass(frozen=True)
+class Seabed:
+    """The stated stochastic seabed model the echo-sounder estimator follows from
+    (``bf_step_range``; ``docs/seabed-model.md`` gives the equations). Distances are
+    the distance travelled ``x`` (m); a random walk of intensity ``w`` (per sqrt(m))
+    grows in variance by ``w^2`` per metre. Units and ranges: ``docs/parameters.md``.
+
+    The part the regulator follows: the mean depth, the exo-system's harmonics and
+    the local slope; the part it rides over: the roughness, a power-law spectrum above
+    the exo-system's band, which enters the measurement as correlated noise.
+
+    Attributes
+    ----------
+    mean_walk : float
+        The mean depth ``xi_0`` is a random walk in distance of this intensity
+        (m/sqrt(m)).
+    harmonic_walk : float
+        Each coefficient of harmonic 1 is a random walk in distance of this intensity
+        (m/sqrt(m)); harmonic ``i`` has ``harmonic_walk / i`` (amplitudes of a ``k^-2``
+        spectrum). 0: the harmonics' amplitudes are known constants.
+    harmonic_reversion : float
+        The harmonics' coefficients revert to zero at this rate per metre (a first-order
+        Gauss-Markov process in distance, correlation length ``1 / harmonic_reversion``),
+        so that a trend is the mean's and not a harmonic's. 0: the exo-system's rotation,
+        no reversion (the limit).
+    slope_walk : float
+        The local seabed slope is a random walk in distance of this intensity
+        (1/sqrt(m)): planes meeting at breaks. The exo-state's slope states share it,
+        and the slope tracker (a two-state filter of the depth and slope below the
+        vehicle whose slope the law takes) is its filter. 0: the seabed has no slope
+        beyond the harmonics' own, and there is no tracker (compiled out, ``#if
+        BF_TRACKER``).
+    depth_walk : float
+        The local depth below the vehicle beyond the integral of the slope, a random
+        walk of this intensity (m/sqrt(m)), the tracker's depth state.
+    roughness_c : float
+        The roughness, the relief the regulator rides over: a one-sided depth spectrum
+        ``S(k) = roughness_c k^-roughness_beta`` (m^2 per rad/m, ``k`` in rad/m) on
+        ``[k_lo, roughness_k_hi]``, ``k_lo`` the top of the exo-system's band,
+        ``(N + 1/2) 2 pi / T_x``. 0: no roughness. ``bottomfollow tune`` fills it from
+        the survey's spectrum.
+    roughness_beta : float
+        The spectrum's exponent (-).
+    roughness_k_hi : float
+        Top of the roughness band (rad/m): shorter relief is averaged over the beam's
+        footprint.
+    """
+
+    mean_walk: float = 0.05
+    harmonic_walk: float = 0.01
+    harmonic_reversion: float = 0.04
+    slope_walk: float = 0.02
+    depth_walk: float = 0.01
+    roughness_c: float = 1.1e-6
+    roughness_beta: float = 2.0
+    roughness_k_hi: float = 6.283185307179586
 
 
 @dataclass(frozen=True)
@@ -490,6 +502,7 @@ class Config:
     safety: Safety = field(default_factory=Safety)
     sensor: Sensor = field(default_factory=Sensor)
     range_observer: RangeObserver = field(default_factory=RangeObserver)
+    seabed: Seabed = field(default_factory=Seabed)
 
     @property
     def method(self) -> CollocationMethod:

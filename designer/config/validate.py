@@ -197,8 +197,7 @@ def validate(cfg: Config) -> None:
         raise ConfigError("safety.latency_margin_s",
                           f"must be in [0, 5] s, got {sf.latency_margin_s:g}")
     ro = cfg.range_observer
-    for name in ("process_gain", "mean_process_gain", "slope_process_gain", "sigma_min_m",
-                 "floor_sigmas", "gate_sigmas", "pitch_sigma_deg", "direction_sigma_deg"):
+    for name in ("floor_sigmas", "gate_sigmas", "pitch_sigma_deg", "direction_sigma_deg"):
         _positive(f"range_observer.{name}", getattr(ro, name))
     if not 0.0 <= ro.tracker_shrink <= 100.0:
         raise ConfigError("range_observer.tracker_shrink",
@@ -206,17 +205,33 @@ def validate(cfg: Config) -> None:
     if not 0.0 < ro.tracker_slope_sigma <= 10.0:
         raise ConfigError("range_observer.tracker_slope_sigma",
                           f"must be in (0, 10], got {ro.tracker_slope_sigma:g}")
-    for name in ("speed_sigma", "speed_process_gain", "tracker_slope_noise",
-                 "tracker_depth_noise"):
+    for name in ("speed_sigma", "speed_process_gain"):
         if not 0.0 <= getattr(ro, name) <= 1.0:
             raise ConfigError(f"range_observer.{name}", "must be in [0, 1], got "
                               f"{getattr(ro, name):g}")
-    if ro.tracker and not ro.tracker_slope_noise > 0.0:
-        raise ConfigError("range_observer.tracker_slope_noise",
-                          "must be > 0 with range_observer.tracker = true (to turn the slope "
-                          "tracker off, set tracker = false)")
-    if not 0.0 <= ro.harmonic_damping <= 100.0:
-        raise ConfigError("range_observer.harmonic_damping",
-                          f"must be in [0, 100], got {ro.harmonic_damping:g}")
+    _seabed(cfg)
     if not 0.0 < ro.speed_max <= 0.5:
         raise ConfigError("range_observer.speed_max", f"must be in (0, 0.5], got {ro.speed_max:g}")
+
+
+def _seabed(cfg: Config) -> None:
+    """``[seabed]``: the stated seabed model (ranges: ``docs/parameters.md``)."""
+    sb = cfg.seabed
+    for name in ("mean_walk", "harmonic_walk", "slope_walk", "depth_walk"):
+        if not 0.0 <= getattr(sb, name) <= 1.0:
+            raise ConfigError(f"seabed.{name}", f"must be in [0, 1], got {getattr(sb, name):g}")
+    if not 0.0 <= sb.harmonic_reversion <= 1.0:
+        raise ConfigError("seabed.harmonic_reversion",
+                          f"must be in [0, 1] 1/m, got {sb.harmonic_reversion:g}")
+    if sb.slope_walk > 0.0 and not sb.depth_walk > 0.0:
+        raise ConfigError("seabed.depth_walk", "must be > 0 with seabed.slope_walk > 0 "
+                          "(the tracker's depth)")
+    if not 0.0 <= sb.roughness_c <= 10.0:
+        raise ConfigError("seabed.roughness_c", f"must be in [0, 10], got {sb.roughness_c:g}")
+    if not 0.0 <= sb.roughness_beta <= 6.0:
+        raise ConfigError("seabed.roughness_beta",
+                          f"must be in [0, 6], got {sb.roughness_beta:g}")
+    k_lo = (cfg.exo.N + 0.5) * 2.0 * math.pi / cfg.exo.T_x
+    if not k_lo < sb.roughness_k_hi <= 1000.0:
+        raise ConfigError("seabed.roughness_k_hi", f"must be in (k_lo, 1000] rad/m, k_lo = "
+                          f"(N + 1/2) 2 pi / T_x = {k_lo:.4g}, got {sb.roughness_k_hi:g}")

@@ -51,6 +51,7 @@ from typing import Protocol
 import numpy as np
 
 from ..config import Config
+from ..design.seabed_model import seabed_noise
 from ..instruments import PRESETS, Sensors, ping_steps
 from ..model import fp_parameters
 from .flags import FLAGS
@@ -311,7 +312,9 @@ PID_FIELDS = (
 def agl_noise(cfg: Config, sensors: Sensors | None) -> float:
     """Standard deviation (m) of the filter's measurement ``depth + range cos(tilt)``.
 
-    Independent noises add in variance: the floor ``range_observer.sigma_min_m``, the
+    Independent noises add in variance: the roughness of the stated seabed model (its
+    long-run variance at the sensor's ping interval, :func:`..design.seabed_model.seabed_noise`,
+    as the regulator's estimator takes it), the
     instrument's constant part ``noise_m``, the ``[disturbance]`` altitude noise (uniform
     within its bound: std ``b / sqrt 3``), plus ``noise_rel h_d``; and the depth sensor's
     ``depth_noise_m`` with the ``[disturbance]`` depth noise. The regulator's range
@@ -323,7 +326,11 @@ def agl_noise(cfg: Config, sensors: Sensors | None) -> float:
         e_noise, e_rel = float(sensors.echo.noise_m), float(sensors.echo.noise_rel)
         d_noise = float(sensors.depth.noise_m)
     d = cfg.disturbance
-    sig_r = math.sqrt(cfg.range_observer.sigma_min_m ** 2 + e_noise ** 2
+    dt = float(cfg.sampling.dt_control)
+    ping_s = (float(cfg.sampling.dt_altimeter) if sensors is None
+              else ping_steps(sensors, float(cfg.sampling.dt_altimeter), dt) * dt)
+    rough = seabed_noise(cfg, dt, ping_s).roughness_r
+    sig_r = math.sqrt(rough + e_noise ** 2
                       + d.noise_altitude ** 2 / 3.0) + e_rel * cfg.mission.h_d
     return math.sqrt(sig_r ** 2 + d_noise ** 2 + d.noise_depth ** 2 / 3.0)
 

@@ -61,6 +61,7 @@ from ..config import Config
 from ..config.parameters import constant
 from ..instruments import from_config, history_length, ping_steps
 from ..regulator import linear_regulator
+from .seabed_model import seabed_noise
 
 #: Floor of the covariance's diagonal (m^2): keeps it positive in single precision
 #: (value and reason: designer/config/parameters.py).
@@ -118,9 +119,11 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     ro = cfg.range_observer
     hw = float(cfg.half_width)
     rate = V_d / T_x  # horizons per second (1/s)
-    # the filter's harmonics revert to zero at harmonic_damping per horizon (a
-    # stationary seabed spectrum), the exo-system's own rotation otherwise
-    rho = math.exp(-float(ro.harmonic_damping) * rate * dt)
+    spread = ping_steps(sensors, float(cfg.sampling.dt_altimeter), dt)
+    # Q, the harmonics' reversion, the tracker and the roughness's share of R: the
+    # stated seabed model ([seabed], docs/seabed-model.md)
+    noise = seabed_noise(cfg, dt, spread * dt)
+    rho = noise.rho
     rot_dt = [float(S[1 + 2 * i, 2 + 2 * i]) * dt for i in range(N)]  # blocks of dt S (rad)
     Phi = np.eye(n)
     for i, w in enumerate(rot_dt):
@@ -129,13 +132,10 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         Phi[a, b] = rho * math.sin(w)
         Phi[b, a] = -(rho * math.sin(w))
         Phi[b, b] = rho * math.cos(w)
-    h = float(cfg.mission.h_d)
-    q_dt = [ro.mean_process_gain * h * h * rate * dt]  # the mean depth, scale h_d
+    q_dt = list(noise.q_dt)
     p0 = [float(cfg.exo.amplitude) ** 2]
     for i in range(N):
         hw_i = hw / (i + 1)
-        q_dt += [ro.process_gain * hw_i * hw_i * rate * dt,
-                 ro.slope_process_gain * hw_i * hw_i * rate * dt]
         p0 += [hw_i * hw_i] * 2
     pencil = e.n_rays == 1
     # the direction the echo is placed with: the observer's pitch estimate without
@@ -156,15 +156,16 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         "two_over_c": 0.0 if math.isinf(e.sound_speed_mps) else 2.0 / e.sound_speed_mps,
         "delay": float(e.processing_delay_s),
         "hist": history_length(sensors, dt),
-        "spread": ping_steps(sensors, float(cfg.sampling.dt_altimeter), dt),
+        "spread": spread,
         "spread_max": max(1, int(round(1.0 / (SLOWEST_PING_HZ * dt)))),
         "Phi": np.asarray(Phi, dtype=float).tolist(),
         "q_dt": q_dt,
         "p0": p0,
         "Omega": Omega,
-        # independent noises add in variance: the floor, the instrument's constant
-        # part, the [disturbance] altitude noise (uniform within its bound: std b/sqrt 3)
-        "sigma0": math.sqrt(ro.sigma_min_m ** 2 + e.noise_m ** 2
+        # independent noises add in variance: the roughness (correlated, as its long-run
+        # variance), the instrument's constant part, the [disturbance] altitude noise
+        # (uniform within its bound: std b/sqrt 3)
+        "sigma0": math.sqrt(noise.roughness_r + e.noise_m ** 2
                             + cfg.disturbance.noise_altitude ** 2 / 3.0),
         "sigma_rel": float(e.noise_rel),
         "floor_sigmas": float(ro.floor_sigmas),
@@ -182,11 +183,10 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         "sidelobe": 0.0 if e.vertical else math.radians(e.sidelobe_deg),
         "lobe_reach": (math.radians(e.sidelobe_incidence_deg)
                        + constant("LOBE_REACH_SIGMAS") * sigma_pitch),
-        # the slope tracker (range_observer.tracker): depth and slope below the vehicle,
-        # random walks in the distance travelled, V_d dt per period
-        "tracker": bool(ro.tracker),
-        "trk_q_dt": [float(ro.tracker_depth_noise) ** 2 * V_d * dt,
-                     float(ro.tracker_slope_noise) ** 2 * V_d * dt],
+        # the slope tracker (the model's slope process, seabed.slope_walk): depth and
+        # slope below the vehicle, random walks in the distance travelled
+        "tracker": noise.tracker,
+        "trk_q_dt": list(noise.trk_q_dt),
         "trk_p0": [float(cfg.exo.amplitude) ** 2, float(ro.tracker_slope_sigma) ** 2],
         "trk_shrink2": float(ro.tracker_shrink) ** 2,
     }
@@ -197,11 +197,14 @@ def steady_gain(rp: dict[str, Any], F: np.ndarray, h_d: float, dt: float
     """The steady-state Kalman gain of the echo-sounder path over one ping period, for a
     vertical echo from level flight at ``h_d`` (m) (``H = F``), with the constants ``rp``
     of :func:`range_params`: the gain ``k`` and the period ``T`` (s); ``k / T`` is the
-    continuous-time gain it acts like."""
+    continuous-time gain it acts like. A state without process noise (a known constant
+    of the seabed model) keeps the variance the covariance floor ``P_MIN`` gives it,
+    so ``Q_T`` is no smaller than ``P_MIN`` (the Riccati equation of ``Q = 0`` on a
+    rotation has no stabilising solution)."""
     n_ping = int(rp["spread"])
     T = n_ping * dt
     Phi_T = np.linalg.matrix_power(np.asarray(rp["Phi"]), n_ping)
-    Q_T = np.diag(rp["q_dt"]) * n_ping
+    Q_T = np.diag(np.maximum(np.asarray(rp["q_dt"]) * n_ping, P_MIN))
     sigma = rp["sigma0"] + rp["sigma_rel"] * float(h_d)
     Fm = np.asarray(F, dtype=float).reshape(1, -1)
     P = scipy.linalg.solve_discrete_are(Phi_T.T, Fm.T, Q_T, np.array([[sigma * sigma]]))
@@ -217,7 +220,7 @@ def tracker_gain(rp: dict[str, Any], V_d: float, h_d: float, dt: float
     n_ping = int(rp["spread"])
     T = n_ping * dt
     F_T = np.array([[1.0, V_d * T], [0.0, 1.0]])
-    Q_T = np.diag(rp["trk_q_dt"]) * n_ping
+    Q_T = np.diag(np.maximum(np.asarray(rp["trk_q_dt"]) * n_ping, P_MIN))
     sigma = rp["sigma0"] + rp["sigma_rel"] * float(h_d)
     Hm = np.array([[1.0, 0.0]])
     P = scipy.linalg.solve_discrete_are(F_T.T, Hm.T, Q_T, np.array([[sigma * sigma]]))

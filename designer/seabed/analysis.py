@@ -428,3 +428,45 @@ def candidates(
             continue
         out.append(c)
     return out[: max(1, int(max_candidates))]
+
+
+@dataclass(frozen=True)
+class Roughness:
+    """A power-law fit ``S(k) = c k^-beta`` (one-sided, m^2 per rad/m) of a spectrum over
+    ``[k_lo, k_hi]`` (rad/m): the ``[seabed]`` roughness (``roughness_c``,
+    ``roughness_beta``); ``variance`` (m^2) is the band's measured variance, which the fit
+    reproduces exactly."""
+
+    c: float
+    beta: float
+    k_lo: float
+    k_hi: float
+    variance: float
+
+
+#: Range of the fitted exponent (``seabed.roughness_beta``'s).
+BETA_RANGE = (0.0, 6.0)
+
+
+def roughness_fit(spectrum: Spectrum, k_lo: float, k_hi: float) -> Roughness:
+    """Fit the roughness above the exo-system's band ``k_lo`` to the bins of ``spectrum``
+    up to ``k_hi`` (rad/m, at most the Nyquist wavenumber).
+
+    ``beta`` is the least-squares slope of ``log psd_depth`` against ``log k`` on the
+    band's positive bins (clipped to :data:`BETA_RANGE`); ``c`` then makes the
+    power law's variance over ``[k_lo, k_hi]`` (closed form,
+    :func:`..design.seabed_model.power_law_variance`) the band's measured variance,
+    the figure the filter's measurement noise follows from. No energy in the band
+    (or fewer than two bins): ``c = 0``.
+    """
+    from ..design.seabed_model import power_law_variance  # the model's own formula
+
+    k_top = min(float(k_hi), float(spectrum.k[-1]))
+    m = (spectrum.k >= k_lo) & (spectrum.k <= k_top) & (spectrum.psd_depth > 0.0)
+    var = spectrum.band_variance(k_lo, k_top)
+    if int(np.count_nonzero(m)) < 2 or not var > 0.0:
+        return Roughness(0.0, 2.0, float(k_lo), float(k_hi), 0.0)
+    slope = float(np.polyfit(np.log(spectrum.k[m]), np.log(spectrum.psd_depth[m]), 1)[0])
+    beta = min(max(-slope, BETA_RANGE[0]), BETA_RANGE[1])
+    unit = power_law_variance(1.0, beta, float(k_lo), k_top)
+    return Roughness(float(var / unit), beta, float(k_lo), float(k_hi), var)

@@ -13,7 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from ..config import Config, ConfigError, GainMode, Sensor, from_dict
-from ..seabed.analysis import Candidate
+from ..design.seabed_model import exo_band_top
+from ..seabed.analysis import Candidate, roughness_fit
+from ..seabed.relief import Spectrum
 from .options import DEFAULT_SENSOR
 
 
@@ -79,16 +81,21 @@ def _poles_for(base: Config, n: int) -> tuple[float, ...] | None:
 
 
 def candidate_toml(base: Config, cand: Candidate, name: str, *,
-                   observer_scale: float = 1.0, tracker: bool = True) -> str:
+                   observer_scale: float = 1.0, tracker: bool = True,
+                   spectrum: Spectrum | None = None) -> str:
     """The TOML of ``base`` with the candidate's ``[exo]``, collocation box and observer.
 
     ``exo.N``, ``exo.T_x``, ``exo.amplitude`` and ``collocation.half_width`` are the
     candidate's; the collocation method and grid are left to their defaults for ``N``
     (``method`` and ``n_points`` dropped) unless ``N`` equals the base's; ``L2_poles``
     follow :func:`_poles_for`, multiplied by ``observer_scale`` (0.5: a seabed observer
-    half as fast), and ``range_observer`` process gains by its square (the same for the
-    Kalman observer of ``bf_step_range``); ``tracker = False`` turns the slope tracker
-    off (``range_observer.tracker = false``), else it is the base's.
+    half as fast), and the ``[seabed]`` model's random-walk intensities by it (the process
+    noise of the Kalman observer of ``bf_step_range`` by its square); ``tracker = False``
+    states a seabed without a slope process (``seabed.slope_walk = 0``: no slope
+    tracker), else it is the base's. With the survey's ``spectrum`` the roughness of
+    ``[seabed]`` (``roughness_c``, ``roughness_beta``) is its power-law fit above the
+    candidate's exo-system band, up to the base's ``roughness_k_hi``
+    (:func:`..seabed.analysis.roughness_fit`).
 
     Raises
     ------
@@ -105,11 +112,17 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     if base.gains.L2_poles is not None:
         d["gains"]["L2_poles"] = [observer_scale * p for p in _poles_for(base, n) or ()]
     # the echo-sounder path's Kalman observer: its bandwidth goes as the square root of
-    # the process noise, so the same factor on the bandwidth is its square on the gains
-    for key in ("process_gain", "mean_process_gain", "slope_process_gain"):
-        d["range_observer"][key] = float(d["range_observer"][key]) * observer_scale ** 2
+    # the process noise, so the same factor on the bandwidth is the factor on the walks'
+    # intensities (their square on the process noise)
+    for key in ("mean_walk", "harmonic_walk", "slope_walk"):
+        d["seabed"][key] = float(d["seabed"][key]) * observer_scale
     if not tracker:
-        d["range_observer"]["tracker"] = False
+        d["seabed"]["slope_walk"] = 0.0
+    if spectrum is not None:
+        fit = roughness_fit(spectrum, exo_band_top(n, float(cand.T_x)),
+                            float(base.seabed.roughness_k_hi))
+        d["seabed"]["roughness_c"] = fit.c
+        d["seabed"]["roughness_beta"] = fit.beta
     d["exo"].update(N=n, T_x=float(cand.T_x), amplitude=float(cand.amplitude))
     d["collocation"]["half_width"] = float(cand.half_width)
     if n != base.exo.N:

@@ -146,7 +146,7 @@ def plan_tune(survey: str | os.PathLike[str], base: Config, o: TuneOptions, say:
     say(f"survey analysis: {len(proposed)} candidates from {len(train)} training cuts")
     entries = [_Entry(BASE_KEY, base.exo.N, base.exo.T_x, base.exo.amplitude, base.half_width,
                       {}, config_toml(base), None)]
-    trackers = (True, False) if base.range_observer.tracker else (False,)
+    trackers = (True, False) if base.seabed.slope_walk > 0.0 else (False,)
     groups: list[list[int]] = [[0]]
     for k, c in enumerate(proposed, start=1):
         for scale in o.observer_scales:
@@ -159,7 +159,8 @@ def plan_tune(survey: str | os.PathLike[str], base: Config, o: TuneOptions, say:
                         "observer_scale": scale, "tracker": trk}
                 try:
                     text, err = candidate_toml(base, c, f"{base.name}_tuned",
-                                               observer_scale=scale, tracker=trk), None
+                                               observer_scale=scale, tracker=trk,
+                                               spectrum=spectrum), None
                 except ConfigError as exc:
                     text, err = "", str(exc)
                 label = (f"c{k}" if scale == 1.0 else f"c{k}-x{scale:g}") \

@@ -1,0 +1,145 @@
+"""The estimator's Q and R follow from the stated seabed model ([seabed], issue 20 item 1).
+
+The oracles are independent of :mod:`bottomfollow.designer.design.seabed_model`: the
+roughness variance is a numerical integral of the spectrum, the long-run variance a sum
+of the AR(1) autocovariances, the process noise written out from the model's
+statement (docs/seabed-model.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bottomfollow.designer.cli import main
+from bottomfollow.designer.config import default_config, load_config
+from bottomfollow.designer.design.range_observer import range_params
+from bottomfollow.designer.instruments import from_config, ping_steps
+from bottomfollow.designer.model import build_model
+from bottomfollow.designer.seabed.analysis import roughness_fit
+from bottomfollow.designer.seabed.relief import Spectrum
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _rp(cfg):  # noqa: ANN001, ANN202 - a test helper
+    return range_params(cfg, np.asarray(build_model(cfg).S, dtype=float),
+                        float(cfg.sampling.dt_control))
+
+
+@pytest.mark.parametrize(("N", "beta"), [(1, 2.0), (2, 3.0), (2, 1.0)])
+def test_q_and_r_follow_from_the_model(N: int, beta: float) -> None:
+    base = default_config()
+    cfg = dataclasses.replace(
+        base, exo=dataclasses.replace(base.exo, N=N, T_x=80.0),
+        seabed=dataclasses.replace(base.seabed, mean_walk=0.03, harmonic_walk=0.02,
+                                   harmonic_reversion=0.01, slope_walk=0.015,
+                                   depth_walk=0.004, roughness_c=2.0e-3,
+                                   roughness_beta=beta, roughness_k_hi=4.0))
+    rp = _rp(cfg)
+    dt, V_d, T_x = cfg.sampling.dt_control, cfg.mission.V_d, cfg.exo.T_x
+    dx = V_d * dt
+    sb = cfg.seabed
+    # process noise: random walks in distance, the slope walk shared by the N sine states
+    want = [sb.mean_walk ** 2 * dx]
+    for i in range(1, N + 1):
+        om = 2.0 * math.pi * i / T_x
+        want += [(sb.harmonic_walk / i) ** 2 * dx,
+                 (sb.harmonic_walk / i) ** 2 * dx + sb.slope_walk ** 2 * dx / (N * om * om)]
+    assert np.allclose(rp["q_dt"], want, rtol=1e-13, atol=0.0)
+    assert rp["trk_q_dt"] == pytest.approx([sb.depth_walk ** 2 * dx, sb.slope_walk ** 2 * dx],
+                                           rel=1e-13)
+    assert rp["tracker"]
+    # Phi's harmonic blocks: a rotation damped by the Gauss-Markov reversion over V_d dt
+    phi = np.asarray(rp["Phi"])
+    blk = phi[1:3, 1:3]
+    assert math.sqrt(abs(np.linalg.det(blk))) == pytest.approx(
+        math.exp(-sb.harmonic_reversion * dx), rel=1e-13)
+    assert phi[0, 0] == 1.0
+    # R: the roughness variance (numerical integral of C k^-beta over the band above the
+    # exo-system's), as the long-run variance of its AR(1) samples, plus the sensor's
+    k_lo = (N + 0.5) * 2.0 * math.pi / T_x
+    k = np.geomspace(k_lo, sb.roughness_k_hi, 200001)
+    psd = sb.roughness_c * k ** -beta
+    var = float(np.sum(0.5 * (psd[1:] + psd[:-1]) * np.diff(k)))
+    sensors = from_config(cfg)
+    ping_s = ping_steps(sensors, cfg.sampling.dt_altimeter, dt) * dt
+    a = math.exp(-V_d * ping_s * k_lo)
+    lags = np.arange(1, 200000)
+    long_run = var * (1.0 + 2.0 * float(np.sum(a ** lags)))
+    sensor_var = sensors.echo.noise_m ** 2 + cfg.disturbance.noise_altitude ** 2 / 3.0
+    assert rp["sigma0"] ** 2 == pytest.approx(long_run + sensor_var, rel=1e-6)
+    assert long_run > 10.0 * var  # correlated samples count for fewer independent ones
+
+
+def test_no_roughness_and_no_slope_process() -> None:
+    """``roughness_c = 0``: R is the sensor's alone; ``slope_walk = 0``: no tracker and
+    the slope states carry the harmonic walk only."""
+    base = default_config()
+    cfg = dataclasses.replace(base, seabed=dataclasses.replace(
+        base.seabed, roughness_c=0.0, slope_walk=0.0))
+    rp = _rp(cfg)
+    e = from_config(cfg).echo
+    assert rp["sigma0"] ** 2 == pytest.approx(
+        e.noise_m ** 2 + cfg.disturbance.noise_altitude ** 2 / 3.0, rel=1e-14)
+    assert not rp["tracker"]
+    assert rp["q_dt"][1] == rp["q_dt"][2]
+
+
+def test_the_sinusoid_states_only_its_model() -> None:
+    """The paper's sinusoid: a known harmonic, no roughness, and nothing else about the
+    estimator (no [range_observer] section); its Q is zero and it has no tracker."""
+    data = tomllib.loads((ROOT / "examples" / "paper_sinusoid.toml").read_text())
+    assert "range_observer" not in data and set(data["seabed"]) == {
+        "mean_walk", "harmonic_walk", "harmonic_reversion", "slope_walk", "roughness_c"}
+    cfg = load_config("paper_sinusoid")
+    rp = _rp(cfg)
+    assert rp["q_dt"] == [0.0, 0.0, 0.0] and not rp["tracker"]
+    assert rp["Phi"][1][1] == pytest.approx(math.cos(0.2 * cfg.mission.V_d
+                                                     * cfg.sampling.dt_control), rel=1e-14)
+
+
+def test_roughness_fit_recovers_a_power_law() -> None:
+    """``tune``'s fit of the survey spectrum: an exact power law gives back its exponent,
+    and the band's variance is kept (the figure R follows from)."""
+    dk = 0.01
+    k = dk * np.arange(1, 3000)
+    psd = 3.0e-3 * k ** -2.5
+    sp = Spectrum(k=k, wavelength_m=2 * np.pi / k, omega=0.5 * k, psd_depth=psd,
+                  psd_slope=k ** 2 * psd, dk=dk, depth_variance=float(np.sum(psd) * dk),
+                  slope_variance=float(np.sum(k ** 2 * psd) * dk), V_d=0.5, spacing_m=0.1,
+                  segment_m=2 * np.pi / dk, n_cuts=1, detrend="linear")
+    fit = roughness_fit(sp, 0.1, 6.0)
+    assert fit.beta == pytest.approx(2.5, rel=1e-9)
+    assert fit.variance == pytest.approx(sp.band_variance(0.1, 6.0), rel=1e-14)
+    # the discrete band and the continuous integral agree to the bin width
+    assert fit.c == pytest.approx(3.0e-3, rel=0.1)
+    flat = roughness_fit(dataclasses.replace(sp, psd_depth=0.0 * psd), 0.1, 6.0)
+    assert flat.c == 0.0
+
+
+@pytest.mark.parametrize(("line", "field"), [
+    ("mean_walk = -0.1", "seabed.mean_walk"),
+    ("harmonic_walk = 2.0", "seabed.harmonic_walk"),
+    ("harmonic_reversion = -1.0", "seabed.harmonic_reversion"),
+    ("slope_walk = 1.5", "seabed.slope_walk"),
+    ("depth_walk = 0.0", "seabed.depth_walk"),
+    ("roughness_c = -1e-3", "seabed.roughness_c"),
+    ("roughness_beta = 7.0", "seabed.roughness_beta"),
+    ("roughness_k_hi = 0.05", "seabed.roughness_k_hi"),
+    ("roughness_c = \"rough\"", "seabed.roughness_c"),
+    ("colour = 1.0", "seabed.colour"),
+])
+def test_bad_seabed_config_is_exit_2(line: str, field: str, tmp_path: Path,
+                                     capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(f"[seabed]\n{line}\n")
+    code = main(["design", str(cfg), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and field in err
+    assert not (tmp_path / "o").exists()
