@@ -34,9 +34,11 @@ def _rp(cfg):  # noqa: ANN001, ANN202 - a test helper
 
 @pytest.mark.parametrize(("N", "beta"), [(1, 2.0), (2, 3.0), (2, 1.0)])
 def test_q_and_r_follow_from_the_model(N: int, beta: float) -> None:
-    base = default_config()
+    base = load_config("real_seabed")  # Table 2's K, the seabed observer's poles placed
     cfg = dataclasses.replace(
         base, exo=dataclasses.replace(base.exo, N=N, T_x=80.0),
+        gains=dataclasses.replace(base.gains, L2_poles=tuple(-0.3 - 0.1 * j
+                                                             for j in range(2 * N + 1))),
         seabed=dataclasses.replace(base.seabed, mean_walk=0.03, harmonic_walk=0.02,
                                    harmonic_reversion=0.01, slope_walk=0.015,
                                    depth_walk=0.004, roughness_c=2.0e-3,
@@ -46,11 +48,12 @@ def test_q_and_r_follow_from_the_model(N: int, beta: float) -> None:
     dx = V_d * dt
     sb = cfg.seabed
     # process noise: random walks in distance, the slope walk shared by the N sine states
+    # with the sine's mean-square weight 1/2
     want = [sb.mean_walk ** 2 * dx]
     for i in range(1, N + 1):
         om = 2.0 * math.pi * i / T_x
         want += [(sb.harmonic_walk / i) ** 2 * dx,
-                 (sb.harmonic_walk / i) ** 2 * dx + sb.slope_walk ** 2 * dx / (N * om * om)]
+                 (sb.harmonic_walk / i) ** 2 * dx + sb.slope_walk ** 2 * dx / (2 * N * om * om)]
     assert np.allclose(rp["q_dt"], want, rtol=1e-13, atol=0.0)
     assert rp["trk_q_dt"] == pytest.approx([sb.depth_walk ** 2 * dx, sb.slope_walk ** 2 * dx],
                                            rel=1e-13)
@@ -62,8 +65,13 @@ def test_q_and_r_follow_from_the_model(N: int, beta: float) -> None:
         math.exp(-sb.harmonic_reversion * dx), rel=1e-13)
     assert phi[0, 0] == 1.0
     # R: the roughness variance (numerical integral of C k^-beta over the band above the
-    # exo-system's), as the long-run variance of its AR(1) samples, plus the sensor's
-    k_lo = (N + 0.5) * 2.0 * math.pi / T_x
+    # exo-system's and the closed loop's: the slowest pole of A_p + B_p K of Table 2's K),
+    # as the long-run variance of its AR(1) samples, plus the sensor's
+    model = build_model(cfg)
+    w_cl = min(abs(np.linalg.eigvals(np.asarray(model.A_p) + np.asarray(model.B_p).reshape(3, 1)
+                                     @ np.asarray(cfg.gains.K).reshape(1, 3))))
+    assert w_cl == pytest.approx(math.hypot(0.1989, 0.1827), rel=1e-3)  # design notes, item 2
+    k_lo = max((N + 0.5) * 2.0 * math.pi / T_x, w_cl / V_d)
     k = np.geomspace(k_lo, sb.roughness_k_hi, 200001)
     psd = sb.roughness_c * k ** -beta
     var = float(np.sum(0.5 * (psd[1:] + psd[:-1]) * np.diff(k)))

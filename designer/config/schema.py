@@ -465,9 +465,12 @@ class Seabed:
     roughness_c : float
         The roughness, the relief the regulator rides over: a one-sided depth spectrum
         ``S(k) = roughness_c k^-roughness_beta`` (m^2 per rad/m, ``k`` in rad/m) on
-        ``[k_lo, roughness_k_hi]``, ``k_lo`` the top of the exo-system's band,
-        ``(N + 1/2) 2 pi / T_x``. 0: no roughness. ``bottomfollow tune`` fills it from
-        the survey's spectrum.
+        ``[k_lo, roughness_k_hi]``, ``k_lo`` the larger of the exo-system's band top
+        ``(N + 1/2) 2 pi / T_x`` and the closed loop's bandwidth over ``V_d``. 0: no
+        roughness. ``bottomfollow tune`` fills it from the survey's spectrum. The
+        default is the roughness whose share of the measurement noise at the default
+        design and echo sounder is 0.05 m, the hand-set floor it replaces (about what
+        the shipped Bering transect's spectrum gives, 0.045 m).
     roughness_beta : float
         The spectrum's exponent (-).
     roughness_k_hi : float
@@ -480,7 +483,7 @@ class Seabed:
     harmonic_reversion: float = 0.04
     slope_walk: float = 0.02
     depth_walk: float = 0.01
-    roughness_c: float = 1.1e-6
+    roughness_c: float = 4.0e-5
     roughness_beta: float = 2.0
     roughness_k_hi: float = 6.283185307179586
 

@@ -11,12 +11,19 @@ adds the variance ``w^2 V_d dt`` per period:
   first-order Gauss-Markov process in ``x``): ``Phi``'s harmonic blocks are damped by
   ``rho = exp(-harmonic_reversion V_d dt)``;
 * the local slope: a random walk ``slope_walk`` (1/sqrt(m)). The slope below the
-  vehicle is ``sum_i Omega_i xi_b,i`` in the exo-state, so a slope variance ``v``
-  shared equally by the ``N`` sine states gives each ``v / (N Omega_i^2)``; the slope
-  tracker's slope is the same walk, its depth the walk ``depth_walk``; ``slope_walk =
-  0``: no slope process, no tracker;
-* the roughness ``r(x)``, above the exo-system's band ``k_lo = (N + 1/2) 2 pi / T_x``:
-  one-sided spectrum ``S(k) = C k^-beta`` on ``[k_lo, k_hi]``, variance
+  vehicle is ``sum_i Omega_i xi_b,i`` in the exo-state; a slope increment ``ds`` at the
+  vehicle enters harmonic ``i``'s slope component with the weight of its sine, whose
+  mean square over a period is 1/2, and the ``N`` harmonics share it equally, so the
+  slope variance ``v`` per period gives each sine state ``v / (2 N Omega_i^2)``. The
+  slope tracker's slope is the same walk (the slope below the vehicle itself, weight
+  1), its depth the walk ``depth_walk``; ``slope_walk = 0``: no slope process, no
+  tracker;
+* the roughness ``r(x)``, the relief the regulator rides over: above both the
+  exo-system's band, ``(N + 1/2) 2 pi / T_x``, and the wavenumber ``omega_cl / V_d`` of
+  the vehicle's closed-loop bandwidth (the modulus of the slowest eigenvalue of
+  ``A_p + B_p K``: relief the closed loop cannot follow whatever the estimate says),
+  ``k_lo`` the larger of the two; one-sided spectrum ``S(k) = C k^-beta`` on
+  ``[k_lo, k_hi]``, variance
 
       ``sigma_r^2 = C (k_lo^(1 - beta) - k_hi^(1 - beta)) / (beta - 1)``
       (``C ln(k_hi / k_lo)`` at ``beta = 1``),
@@ -37,6 +44,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..config import Config
 
@@ -78,6 +87,28 @@ class SeabedNoise:
 def exo_band_top(N: int, T_x: float) -> float:
     """``k_lo = (N + 1/2) 2 pi / T_x`` (rad/m): where the exo-system's band ends."""
     return (int(N) + 0.5) * 2.0 * math.pi / float(T_x)
+
+
+def closed_loop_bandwidth(cfg: Config) -> float:
+    """The vehicle's closed-loop bandwidth (rad/s): the modulus of the slowest eigenvalue
+    of ``A_p + B_p K`` (design notes, item 2; eq. 11's gain ``K`` of the design)."""
+    from ..model import build_model  # here: the model imports the configuration
+    from .gains import design_gains
+
+    model = build_model(cfg)
+    K = np.asarray(design_gains(cfg, model).K, dtype=float).reshape(1, -1)
+    eig = np.linalg.eigvals(np.asarray(model.A_p, dtype=float)
+                            + np.asarray(model.B_p, dtype=float).reshape(-1, 1) @ K)
+    return float(np.min(np.abs(eig)))
+
+
+def ride_over_wavenumber(cfg: Config) -> float:
+    """``k_lo`` (rad/m): the bottom of the relief the regulator rides over, the larger of
+    the exo-system's band top :func:`exo_band_top` and the wavenumber of the vehicle's
+    closed-loop bandwidth at ``V_d``, ``omega_cl / V_d`` (relief the closed loop cannot
+    follow, whatever the estimate)."""
+    return max(exo_band_top(cfg.exo.N, cfg.exo.T_x),
+               closed_loop_bandwidth(cfg) / float(cfg.mission.V_d))
 
 
 def power_law_variance(C: float, beta: float, k_lo: float, k_hi: float) -> float:
@@ -122,8 +153,8 @@ def seabed_noise(cfg: Config, dt: float, ping_s: float) -> SeabedNoise:
     for i in range(N):
         omega = 2.0 * math.pi * (i + 1) / T_x
         q_h = (float(sb.harmonic_walk) / (i + 1)) ** 2 * dx
-        q_dt += [q_h, q_h + slope_var / (N * omega * omega)]
-    k_lo = exo_band_top(N, T_x)
+        q_dt += [q_h, q_h + slope_var / (2.0 * N * omega * omega)]
+    k_lo = ride_over_wavenumber(cfg)
     var = power_law_variance(float(sb.roughness_c), float(sb.roughness_beta), k_lo,
                              float(sb.roughness_k_hi))
     length = 1.0 / k_lo
@@ -139,5 +170,6 @@ def seabed_noise(cfg: Config, dt: float, ping_s: float) -> SeabedNoise:
     )
 
 
-__all__ = ["SeabedNoise", "equivalent_white_variance", "exo_band_top", "power_law_variance",
+__all__ = ["SeabedNoise", "closed_loop_bandwidth", "equivalent_white_variance", "exo_band_top",
+           "power_law_variance", "ride_over_wavenumber",
            "seabed_noise"]

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config import Config, ConfigError, GainMode, Sensor, from_dict
-from ..design.seabed_model import exo_band_top
+from ..design.seabed_model import ride_over_wavenumber
 from ..seabed.analysis import Candidate, roughness_fit
 from ..seabed.relief import Spectrum
 from .options import DEFAULT_SENSOR
@@ -94,7 +94,8 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     states a seabed without a slope process (``seabed.slope_walk = 0``: no slope
     tracker), else it is the base's. With the survey's ``spectrum`` the roughness of
     ``[seabed]`` (``roughness_c``, ``roughness_beta``) is its power-law fit above the
-    candidate's exo-system band, up to the base's ``roughness_k_hi``
+    candidate's ride-over wavenumber
+    (:func:`..design.seabed_model.ride_over_wavenumber`), up to the base's ``roughness_k_hi``
     (:func:`..seabed.analysis.roughness_fit`).
 
     Raises
@@ -118,11 +119,6 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
         d["seabed"][key] = float(d["seabed"][key]) * observer_scale
     if not tracker:
         d["seabed"]["slope_walk"] = 0.0
-    if spectrum is not None:
-        fit = roughness_fit(spectrum, exo_band_top(n, float(cand.T_x)),
-                            float(base.seabed.roughness_k_hi))
-        d["seabed"]["roughness_c"] = fit.c
-        d["seabed"]["roughness_beta"] = fit.beta
     d["exo"].update(N=n, T_x=float(cand.T_x), amplitude=float(cand.amplitude))
     d["collocation"]["half_width"] = float(cand.half_width)
     if n != base.exo.N:
@@ -137,6 +133,10 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
                             for sec, vals in d.items() if isinstance(vals, dict)}
     data["name"] = name
     cfg = from_dict(data, name=name)
+    if spectrum is not None:
+        fit = roughness_fit(spectrum, ride_over_wavenumber(cfg), float(cfg.seabed.roughness_k_hi))
+        data["seabed"].update(roughness_c=fit.c, roughness_beta=fit.beta)
+        cfg = from_dict(data, name=name)
     return config_toml(cfg)
 
 
