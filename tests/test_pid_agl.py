@@ -16,6 +16,7 @@ from bottomfollow.designer.controller import baselines as B
 from bottomfollow.designer.controller.flags import FLAGS
 from bottomfollow.designer.controller.pid_gains import PID_GAINS
 from bottomfollow.designer.instruments import PRESETS, with_overrides
+from bottomfollow.designer.model import build_model
 from bottomfollow.designer.seabed import resolve_seabed
 from bottomfollow.designer.sim import pid_search
 
@@ -65,10 +66,15 @@ def test_measurement_noise_follows_the_instrument() -> None:
     figures): ping2's 0.25 m dominates, the ideal altimeter has the seabed model's
     roughness and the ``[disturbance]`` noises only. The roughness, closed form for the
     default's ``beta = 2``: ``C (1 / k_lo - 1 / k_hi)``, its AR(1) long-run variance at
-    the ping spacing ``V_d T_ping`` with the correlation length ``1 / k_lo``."""
+    the ping spacing ``V_d T_ping`` with the correlation length ``1 / k_lo``; ``k_lo`` the
+    larger of the exo band's top and the closed loop's bandwidth (the slowest pole of
+    ``A_p + B_p K``) over ``V_d``."""
     d, sb = CFG.disturbance, CFG.seabed
     assert sb.roughness_beta == 2.0
-    k_lo = 1.5 * 2.0 * math.pi / CFG.exo.T_x
+    model = build_model(CFG)
+    w_cl = min(abs(np.linalg.eigvals(np.asarray(model.A_p) + np.asarray(model.B_p).reshape(3, 1)
+                                     @ np.asarray(CFG.gains.K).reshape(1, 3))))
+    k_lo = max(1.5 * 2.0 * math.pi / CFG.exo.T_x, w_cl / CFG.mission.V_d)
 
     def rough(ping_s: float) -> float:
         a = math.exp(-CFG.mission.V_d * ping_s * k_lo)
