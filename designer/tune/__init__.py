@@ -25,9 +25,12 @@ Rules (each is recorded in ``tune.json``):
   every controller flown over it (common random numbers).
 * The candidates are the survey analysis' ranked proposals, each with every seabed
   observer of ``observer_scales`` (the base's ``gains.L2_poles`` times the factor; labels
-  ``c1``, ``c1-x0.5``, ...), each with the base's slope tracker and, when the base has
-  one, without it (label suffix ``-exo``: the law's slope from the exo-state, which a
-  seabed of sand waves, the harmonics' own, needs; design notes, item 15), and, first,
+  ``c1``, ``c1-x0.5``, ...), each with the base's slope process (``seabed.slope_walk``,
+  the slope tracker) and, when the base has one, without it (label suffix ``-exo``: the
+  law's slope from the exo-state, which a seabed of sand waves, the harmonics' own,
+  needs; design notes, item 15), each with the ``[seabed]`` roughness fitted to the
+  training cuts' spectrum above its ride-over wavenumber (``docs/seabed-model.md``),
+  and, first,
   the base configuration itself (label ``base``),
   so the tuned design is compared with the design one would otherwise use. When ``N``
   differs from the base's, ``gains.L2_poles`` is extended with the spacing of its first

@@ -20,8 +20,8 @@ _Designed = tuple[dict[str, str] | None, dict[str, Any], str]
 
 
 def _design_worker(item: tuple[tuple[str, ...], str]) -> list[_Designed]:
-    """Design the candidates of ``item``'s texts, which differ only in
-    ``[range_observer]`` (the slope tracker on and off), so that the regulator is
+    """Design the candidates of ``item``'s texts, which differ only in ``[seabed]`` (the
+    slope process, and so the slope tracker, on and off), so that the regulator is
     designed once: for each ``(C sources or None, design figures, error or "")``."""
     from ..controller.emit import render_controller
     from ..design import run_design
