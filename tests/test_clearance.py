@@ -123,7 +123,10 @@ def test_layer_is_silent_on_a_level_seabed_at_h_d(default_design: Design, sensor
     cfg = default_design.cfg
     o = SimOptions(t_final=200.0, z0=48.0 - cfg.mission.h_d, sensor=sensor, log_dt=0.01)
     r = simulate(cfg, "family:flat", "regulator", o, design=default_design)
-    assert not np.any(r.log["flags"].astype(int) & CLEARANCE)
+    # after the first period: at t = 0 the echo path's covariance is the prior's (8 m
+    # std), so its floor and the barrier both ask for the full pull-up (the law's
+    # command part reaches it through the capture governor's filter one period later)
+    assert not np.any(r.log["flags"][1:].astype(int) & CLEARANCE)
     assert r.metrics["e_ss_inf"] < 0.01
 
 

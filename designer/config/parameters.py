@@ -380,6 +380,10 @@ PARAMETERS: tuple[Parameter, ...] = (
     _k("LOBE_REACH_SIGMAS", 3.0, "-", "> 0", "a side lobe may answer within "
        "sidelobe_incidence_deg plus this many std of the direction noise",
        "BF_LOBE_REACH"),
+    _k("CAPTURE_CONFIDENCE", 0.95, "-", "(0, 1)", "capture governor (docs/capture.md): a "
+       "harmonic estimate that is noise alone passes at most half the table's feed-forward "
+       "in this fraction of the periods (BF_CAPTURE_K2 = chi2 quantile(2N) / 2N)",
+       "BF_CAPTURE_K2"),
 )
 
 

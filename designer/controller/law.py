@@ -1,6 +1,7 @@
 """The law and the safety layer of the Python reference: the reference depth, the
-floor, eq. (11c) and (13), the pitch envelope and the saturations (``bf_back`` and
-``bf_law`` of the generated C; :mod:`.reference`)."""
+floor, the capture governor (docs/capture.md), eq. (11c) and (13), the pitch envelope
+and the saturations (``bf_back``, ``bf_capture`` and the law of the generated C;
+:mod:`.reference`)."""
 
 from __future__ import annotations
 
@@ -50,6 +51,28 @@ def back(c: ReferenceController, flags: int, reinit: bool, kf: bool, pitch: floa
     return u, q, flags
 
 
+def capture(c: ReferenceController, xb: list[float], pw: float, pth: float, alpha: float
+            ) -> tuple[float, float, float]:
+    """The table's feed-forward scaled by the confidence ``E / (E + k2 V)`` of the
+    harmonic estimate ``xb`` the law takes (``bf_capture``; docs/capture.md).
+
+    ``E = |xb|^2`` (m^2), ``V`` the trace of its covariance (m^2): the exo-state's
+    ``P``, with the slope tracker its slope component's ``P_ss / Omega_1^2``.
+    """
+    n = c.n_xi
+    e = 0.0
+    v = 0.0
+    for i in range(1, n):
+        e = e + xb[i - 1] * xb[i - 1]
+        if c.tracker and i == 2:
+            v = v + c.trk_p[2] / (c.Omega[0] * c.Omega[0])
+        else:
+            v = v + c.P[i * n + i]
+    d = e + c.cap_k2 * v
+    w = e / d if d > 0.0 else 0.0
+    return w * pw, w * pth, w * alpha
+
+
 def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
          ) -> tuple[float, float, int]:
     fl = c.flags
@@ -74,6 +97,8 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
                 st = st * (s2 / (s2 + c.trk_shrink2 * c.trk_p[2]))
             xb[1] = xb[1] + (st - sl0) / c.Omega[0]
         pw, pth, alpha, clamped = c.table(xb)
+        if kf:
+            pw, pth, alpha = capture(c, xb, pw, pth, alpha)
         if clamped:
             flags |= fl["TABLE_CLAMPED"]
             if not kf:
@@ -99,6 +124,11 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
     q = q + K[1] * (eta1[1] - pw)
     q = q + K[2] * (eta1[2] - pth)
     th = eta1[2]
+    if kf:
+        # the capture governor: the command part low-passed at the autopilot bandwidth
+        r = q - K[2] * th
+        c.q_cmd = c.q_cmd + c.cmd_a * (r - c.q_cmd)
+        q = K[2] * th + c.q_cmd
     sth = math.sin(th)
     cth = math.cos(th)
     u = (c.V_d - eta1[1] * sth) / cth

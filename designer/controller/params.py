@@ -8,6 +8,7 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy.stats import chi2
 
 from ...codegen.render import canonical_json, params_digest
 from ..config import CollocationMethod
@@ -56,6 +57,9 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
     ("trk_corr", "bf_real", 2, "bf_step_range: its correction still to apply (m, -)"),
     ("nu_last", "bf_real", None,
      "bf_step_range: innovation of the last echo the filter took (m; < 0: shallower)"),
+    ("q_cmd", "bf_real", None,
+     "bf_step_range: the law's command q_r - K_theta eta_theta, low-passed at the autopilot "
+     "bandwidth lambda_q (rad/s)"),
 )
 
 #: C dimension of each symbolic length of :data:`STATE_MEMBERS`.
@@ -69,7 +73,7 @@ def member_length(n: int | str | None, n_xi: int, hist: int) -> int:
     return {"n_xi": n_xi, "n_xi2": n_xi * n_xi, "hist2": 2 * hist}.get(str(n), None) or int(n)
 
 #: Schema version of :func:`controller_params`.
-PARAMS_SCHEMA = 6
+PARAMS_SCHEMA = 7
 # The compiled-in constants; values, units and reasons: designer/config/parameters.py.
 #: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.
 DEPTH_MAX = constant("DEPTH_MAX")
@@ -79,6 +83,22 @@ STATE_MAX = constant("STATE_MAX")
 RECENTER_M = constant("RECENTER_M")
 #: Saturation of the altitude-age counter (control periods).
 ALT_AGE_CAP = int(constant("ALT_AGE_CAP"))
+
+
+def capture_params(cfg: Any, N: int, dt: float) -> dict[str, float]:
+    """The capture governor's constants (docs/capture.md).
+
+    ``k2``: the confidence ``E / (E + k2 V)`` of the harmonic estimate (``E = |x|^2``,
+    ``V`` its variance) is at most 1/2 in ``CAPTURE_CONFIDENCE`` of the periods when the
+    estimate is noise alone: then ``E / V`` is chi-square with ``2N`` degrees of freedom
+    over ``2N``, so ``k2`` is its ``CAPTURE_CONFIDENCE`` quantile. ``cmd_a``: backward
+    Euler of ``q_cmd' = lambda_q (r - q_cmd)`` over ``dt`` (the autopilot's own bandwidth,
+    eq. 18: what the vehicle cannot follow is not commanded).
+    """
+    dof = 2 * int(N)
+    k2 = float(chi2.ppf(constant("CAPTURE_CONFIDENCE"), dof)) / dof
+    a = float(cfg.autopilot.lambda_q) * dt
+    return {"k2": k2, "cmd_a": a / (1.0 + a)}
 
 
 def _floats(a: Any) -> Any:
@@ -266,6 +286,7 @@ def controller_params(design: Any) -> dict[str, Any]:
                   for name, ctype, n, doc in STATE_MEMBERS],
         "range": rng,
         "clearance": clr,
+        "capture": capture_params(cfg, N, dt),
         "flags": dict(FLAGS),
         "flag_docs": dict(FLAG_DOCS),
         "c_docs": c_comments(),

@@ -69,6 +69,9 @@ Signals: ``depth`` (m, positive down), ``altitude`` (m above the seabed),
      the first valid sample afterwards re-seeds ``eta2``;
    - pitch envelope ``k_env (-theta_env - eta_theta) <= q_r <= k_env
      (theta_env - eta_theta)`` with ``theta_env = theta_max - margin``;
+   - ``bf_step_range`` only, the capture governor (docs/capture.md): the table's
+     feed-forward scaled by the confidence of the harmonic estimate, and the command
+     part ``q_r - K_theta eta_theta`` low-passed at ``lambda_q``; the clearance barrier;
    then ``|q_r| <= q_max``, ``|u_r| <= u_max``; a final guard replaces
    anything still out of range (NaN) by ``q_r = 0``, ``u_r = V_d``.
 
@@ -244,6 +247,10 @@ class ReferenceController:
         self.clr_lat_rise = float(cl["lat_rise"])
         self.clr_lat = float(cl["latency_margin_s"])
         self.clr_gain = float(cl["gain"])
+        cap = p["capture"]
+        self.cap_k2 = float(cap["k2"])
+        self.cmd_a = float(cap["cmd_a"])
+        self.q_cmd = 0.0
         self.spd = 0.0
         self.p_xs = [0.0] * self.n_xi
         self.p_ss = 0.0
@@ -321,6 +328,7 @@ class ReferenceController:
             "trk_p": list(self.trk_p),
             "trk_corr": list(self.trk_corr),
             "nu_last": self.nu_last,
+            "q_cmd": self.q_cmd,
         }
 
     def restore(self, snap: dict[str, Any]) -> None:
@@ -351,6 +359,7 @@ class ReferenceController:
         self.trk_p = [float(v) for v in snap["trk_p"]]
         self.trk_corr = [float(v) for v in snap["trk_corr"]]
         self.nu_last = float(snap["nu_last"])
+        self.q_cmd = float(snap["q_cmd"])
         if len(self.trk) != 2 or len(self.trk_p) != 3 or len(self.trk_corr) != 2:
             raise ValueError("snapshot has the wrong slope-tracker dimensions")
         if len(self.P) != self.n_xi * self.n_xi or len(self.hist_buf) != 2 * self.hist:
@@ -370,6 +379,7 @@ class ReferenceController:
         self.reject_count = 0
         self.outage_active = 0
         self.z_hold = self.eta1[0]
+        self.q_cmd = 0.0
         self.spd = 0.0
         self._p_reset()
         self.hist_buf = [self.eta1[0] - self.h_d, 0.0] * self.hist
