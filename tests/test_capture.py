@@ -1,0 +1,121 @@
+"""The capture governor of ``bf_step_range`` (issue 19, item 3; docs/capture.md).
+
+Oracles: the confidence ``E / (E + k2 V)`` against its closed form and its chi-square
+rule (noise alone passes at most half the feed-forward in ``CAPTURE_CONFIDENCE`` of the
+periods, checked by sampling), the command filter's coefficient against the backward
+Euler of ``lambda_q``, and both left out of ``bf_step`` (the ideal altimeter). A
+regression run: the echo path at 20 Hz from a start near ``h_d`` pitched 20 deg down,
+which before the governor reversed a saturated ``q_ref`` 28 times in its first 60 s
+(the campaign, ``python -m benchmarks.safety``, measures every family).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import shlex
+
+import numpy as np
+import pytest
+from conftest import needs_cc
+from scipy.stats import chi2
+
+from bottomfollow.designer.cli.sim import simulate_inputs
+from bottomfollow.designer.config import default_config
+from bottomfollow.designer.config.parameters import constant
+from bottomfollow.designer.controller.law import capture
+from bottomfollow.designer.controller.params import capture_params, controller_params
+from bottomfollow.designer.controller.reference import ReferenceController
+from bottomfollow.designer.design import Design, run_design
+from bottomfollow.designer.sim import simulate
+from bottomfollow.designer.sim.campaign import clearance_figures
+from bottomfollow.designer.sim.layout import LOG_COLUMNS
+
+
+def test_k2_is_the_chi_square_rule() -> None:
+    """``k2``: the ``CAPTURE_CONFIDENCE`` quantile of chi-square(2N) / 2N; for N = 1 the
+    closed form ``-ln(1 - p)`` (chi-square(2) / 2 is a unit exponential)."""
+    cfg = default_config()
+    p = constant("CAPTURE_CONFIDENCE")
+    assert capture_params(cfg, 1, 0.01)["k2"] == pytest.approx(-math.log(1.0 - p), rel=1e-12)
+    for n in (2, 3):
+        assert capture_params(cfg, n, 0.01)["k2"] == pytest.approx(
+            chi2.ppf(p, 2 * n) / (2 * n), rel=1e-12)
+
+
+def test_command_filter_is_the_backward_euler_of_lambda_q() -> None:
+    cfg = default_config()
+    lam = cfg.autopilot.lambda_q
+    for dt in (0.01, 0.05):
+        assert capture_params(cfg, 1, dt)["cmd_a"] == pytest.approx(lam * dt / (1 + lam * dt),
+                                                                   rel=1e-15)
+
+
+def _ref(design: Design) -> ReferenceController:
+    ref = ReferenceController(controller_params(design))
+    ref.init_range(40.0, 5.0, 0.0)
+    return ref
+
+
+def test_confidence_closed_form(default_design: Design) -> None:
+    """The scale of the feed-forward: 0 for a flat estimate, 1/2 at ``E = k2 V``, towards 1
+    as the estimate stands out of its variance."""
+    ref = _ref(default_design)
+    n = ref.n_xi
+    v = sum(ref.trk_p[2] / ref.Omega[0] ** 2 if (ref.tracker and i == 2) else ref.P[i * n + i]
+            for i in range(1, n))
+    assert capture(ref, [0.0] * (n - 1), 1.0, 2.0, 3.0) == (0.0, 0.0, 0.0)
+    x = [math.sqrt(ref.cap_k2 * v)] + [0.0] * (n - 2)
+    assert capture(ref, x, 1.0, -2.0, 4.0) == pytest.approx((0.5, -1.0, 2.0), rel=1e-12)
+    big = [1.0e3 * math.sqrt(v)] + [0.0] * (n - 2)
+    w = capture(ref, big, 1.0, 1.0, 1.0)[0]
+    assert 0.999 < w < 1.0
+
+
+def test_noise_alone_passes_at_most_half_in_the_stated_fraction(default_design: Design) -> None:
+    """Sampled: harmonic estimates that are zero-mean noise with the filter's own
+    (diagonal) variances get a scale above 1/2 in about ``1 - CAPTURE_CONFIDENCE`` of the
+    draws (equal variances: chi-square exactly)."""
+    ref = _ref(default_design)
+    n = ref.n_xi
+    for i in range(1, n):
+        ref.P[i * n + i] = 0.3
+    ref.tracker = False
+    g = np.random.default_rng(5)
+    sd = math.sqrt(0.3)
+    ws = np.array([capture(ref, list(sd * g.standard_normal(n - 1)), 1.0, 0.0, 0.0)[0]
+                   for _ in range(20000)])
+    frac = float(np.mean(ws > 0.5))
+    assert frac == pytest.approx(1.0 - constant("CAPTURE_CONFIDENCE"), abs=0.006)
+
+
+def test_the_ideal_altimeter_path_has_no_governor(default_design: Design) -> None:
+    """``bf_step`` keeps the paper's law: ``q_cmd`` stays 0 whatever it flies."""
+    ref = ReferenceController(controller_params(default_design))
+    ref.init(40.0, 8.0)
+    for k in range(300):
+        ref.step(40.0 - 0.001 * k, 8.0 + 0.5 * math.sin(0.05 * k), k % 10 == 0)
+    assert ref.q_cmd == 0.0
+    ref.init_range(40.0, 8.0, 0.0)
+    for k in range(300):
+        ref.step_range(40.0 - 0.001 * k, 8.0 + 0.5 * math.sin(0.05 * k), k % 10 == 0, 0.0)
+    assert ref.q_cmd != 0.0
+
+
+#: A start near h_d, pitched 20 deg down, the Ping2 (25-deg cone) at 20 Hz over a flat
+#: seabed: before the governor, 28 reversals of a saturated q_ref in the first 60 s.
+NEAR_START = ("real_seabed --seabed family:flat:depth=60 --sensor ping2 --t-final 80 "
+              "--altitude0 5.5 --pitch0 -20 --ping-rate 20 --seed 5")
+
+
+@needs_cc
+def test_no_bang_bang_near_h_d_at_20_hz() -> None:
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(NEAR_START), {})
+    d = run_design(cfg)
+    r = simulate(cfg, sb, "regulator", dataclasses.replace(opts, log_dt=cfg.sampling.dt_control),
+                 design=d, backend="c")
+    log = np.column_stack([r.log[c] for c in LOG_COLUMNS])
+    clr = float(d.clearance["clearance_m"])
+    fig = clearance_figures(log, clr, float(cfg.limits.q_max))
+    assert fig["q_reversals_60s"] <= 2, fig
+    assert r.metrics["altitude_min"] >= clr, r.metrics
