@@ -6,7 +6,9 @@ periods, checked by sampling), the command filter's coefficient against the back
 Euler of ``lambda_q``, and both left out of ``bf_step`` (the ideal altimeter). A
 regression run: the echo path at 20 Hz from a start near ``h_d`` pitched 20 deg down,
 which before the governor reversed a saturated ``q_ref`` 28 times in its first 60 s
-(the campaign, ``python -m benchmarks.safety``, measures every family).
+(the campaign, ``python -m benchmarks.safety``, measures every family), and the
+paper's sinusoid with echoes 0.8 s later than the design assumes, which before it
+touched the seabed.
 """
 
 from __future__ import annotations
@@ -119,3 +121,17 @@ def test_no_bang_bang_near_h_d_at_20_hz() -> None:
     fig = clearance_figures(log, clr, float(cfg.limits.q_max))
     assert fig["q_reversals_60s"] <= 2, fig
     assert r.metrics["altitude_min"] >= clr, r.metrics
+
+
+#: The paper's sinusoid, a clean start, an echo sounder 0.8 s later than the design
+#: assumes (issue 19): before the capture governor, contact at t = 19.6 s (-4.9 m).
+LATE_ECHOES = "paper_sinusoid --seabed sinusoid --sensor imagenex852 --latency-error 0.8"
+
+
+@needs_cc
+def test_no_contact_with_echoes_0_8_s_late() -> None:
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(LATE_ECHOES), {})
+    d = run_design(cfg)
+    r = simulate(cfg, sb, "regulator", opts, design=d, backend="c")
+    assert not r.metrics["contact"], r.metrics
+    assert r.metrics["altitude_min"] > 0.5 * float(d.clearance["clearance_m"]), r.metrics
