@@ -8,7 +8,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
 
 from ...codegen.render import canonical_json, params_digest
 from ..config import CollocationMethod
@@ -85,6 +84,33 @@ RECENTER_M = constant("RECENTER_M")
 ALT_AGE_CAP = int(constant("ALT_AGE_CAP"))
 
 
+def chi2_even_quantile(p: float, n: int) -> float:
+    """The ``p`` quantile of chi-square with ``2 n`` degrees of freedom, by bisection on
+    its closed-form distribution ``1 - exp(-x/2) sum_{k<n} (x/2)^k / k!`` (no scipy: the
+    design command does not import ``scipy.stats``)."""
+    def cdf(x: float) -> float:
+        y = 0.5 * x
+        term = 1.0
+        acc = 1.0
+        for k in range(1, n):
+            term = term * y / k
+            acc = acc + term
+        return 1.0 - math.exp(-y) * acc
+
+    lo, hi = 0.0, 1.0
+    while cdf(hi) < p:
+        hi = 2.0 * hi
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if cdf(mid) < p:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
 def capture_params(cfg: Any, N: int, dt: float) -> dict[str, float]:
     """The capture governor's constants (docs/capture.md).
 
@@ -96,7 +122,7 @@ def capture_params(cfg: Any, N: int, dt: float) -> dict[str, float]:
     eq. 18: what the vehicle cannot follow is not commanded).
     """
     dof = 2 * int(N)
-    k2 = float(chi2.ppf(constant("CAPTURE_CONFIDENCE"), dof)) / dof
+    k2 = chi2_even_quantile(constant("CAPTURE_CONFIDENCE"), int(N)) / dof
     a = float(cfg.autopilot.lambda_q) * dt
     return {"k2": k2, "cmd_a": a / (1.0 + a)}
 
