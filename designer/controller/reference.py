@@ -67,11 +67,12 @@ Signals: ``depth`` (m, positive down), ``altitude`` (m above the seabed),
      in a row; after ``outage_s`` without a valid altitude the law holds a
      depth ``outage_climb_m`` above the depth at the start of the outage, and
      the first valid sample afterwards re-seeds ``eta2``;
-   - pitch envelope ``k_env (-theta_env - eta_theta) <= q_r <= k_env
-     (theta_env - eta_theta)`` with ``theta_env = theta_max - margin``;
    - ``bf_step_range`` only, the capture governor (docs/capture.md): the table's
      feed-forward scaled by the confidence of the harmonic estimate, and the command
-     part ``q_r - K_theta eta_theta`` low-passed at ``lambda_q``; the clearance barrier;
+     part ``q_r - K_theta eta_theta`` low-passed at ``lambda_q``;
+   - the clearance barrier (:mod:`.safety`, docs/clearance.md);
+   - pitch envelope ``k_env (-theta_env - eta_theta) <= q_r <= k_env
+     (theta_env - eta_theta)`` with ``theta_env = theta_max - margin``;
    then ``|q_r| <= q_max``, ``|u_r| <= u_max``; a final guard replaces
    anything still out of range (NaN) by ``q_r = 0``, ``u_r = V_d``.
 
