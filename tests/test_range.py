@@ -58,8 +58,11 @@ def test_measurement_row_is_the_rotated_exo_output() -> None:
     model = build_model(cfg)
     ref = ReferenceController(controller_params(run_design(cfg)))
     rng = np.random.default_rng(4)
+    lam = cfg.seabed.harmonic_reversion  # 1/m, as Phi per V_d dt
     for d in (-7.3, 0.0, 2.5, 41.0):
-        want = np.asarray(model.F) @ expm(np.asarray(model.S) * d / cfg.mission.V_d)
+        # the prediction's own row: the harmonics damped by exp(-lam |d|) (notes, item 17)
+        damp_d = np.diag([1.0] + [math.exp(-lam * abs(d))] * (len(model.F) - 1))
+        want = np.asarray(model.F) @ expm(np.asarray(model.S) * d / cfg.mission.V_d) @ damp_d
         assert np.allclose(ref._row(d), want, atol=1e-13)
         xi = rng.normal(size=want.size)
         h = 1e-5

@@ -211,6 +211,7 @@ class ReferenceController:
         self.q_dt = [float(v) for v in r["q_dt"]]
         self.p0 = [float(v) for v in r["p0"]]
         self.Omega = [float(v) for v in r["Omega"]]
+        self.damp_m = float(r["damp_m"])
         self.sigma0 = float(r["sigma0"])
         self.sigma_rel = float(r["sigma_rel"])
         self.floor_sigmas = float(r["floor_sigmas"])

@@ -1,5 +1,5 @@
 """The seabed estimator of the echo-sounder path in the Python reference: the answering
-direction, the measurement row ``H(d) = F exp(S d / V_d)``, the exo-state Kalman filter
+direction, the measurement row ``H(d)`` (the exo-system's ``F exp(S d / V_d)``, damped), the exo-state Kalman filter
 with its speed scale, the slope tracker and the spreading of the corrections
 (``bf_answer`` ... ``bf_trk_update`` of the generated C; :mod:`.reference`)."""
 
@@ -35,22 +35,29 @@ def answer(c: ReferenceController, a: float, slope: float) -> float:
 
 
 def row(c: ReferenceController, d: float) -> list[float]:
-    """``H(d) = F exp(S d / V_d)`` (``bf_row``)."""
+    """``H(d) = F exp((S - lambda V_d I_h) |d| / V_d)``, the harmonics damped as the
+    prediction damps them (``bf_row``; design notes, item 17)."""
     h = [1.0] + [0.0] * (c.n_xi - 1)
+    g = math.exp(-(c.damp_m * abs(d)))
     for i, om in enumerate(c.Omega):
         ang = om * d
-        h[1 + 2 * i] = math.cos(ang)
-        h[2 + 2 * i] = math.sin(ang)
+        h[1 + 2 * i] = g * math.cos(ang)
+        h[2 + 2 * i] = g * math.sin(ang)
     return h
 
 
 def slope(c: ReferenceController, xi: list[float], d: float) -> float:
-    """Seabed slope ``d`` ahead (``bf_slope``)."""
+    """Seabed slope ``d`` ahead, ``dH(d)/dd xi`` of :func:`row` (``bf_slope``)."""
     sl = 0.0
+    hv = 0.0
     for i, om in enumerate(c.Omega):
         ang = om * d
-        sl = sl + om * (math.cos(ang) * xi[2 + 2 * i] - math.sin(ang) * xi[1 + 2 * i])
-    return sl
+        ca = math.cos(ang)
+        sa = math.sin(ang)
+        sl = sl + om * (ca * xi[2 + 2 * i] - sa * xi[1 + 2 * i])
+        hv = hv + (ca * xi[1 + 2 * i] + sa * xi[2 + 2 * i])
+    k = c.damp_m if d > 0.0 else (-c.damp_m if d < 0.0 else 0.0)
+    return math.exp(-(c.damp_m * abs(d))) * (sl - k * hv)
 
 
 def kf_predict(c: ReferenceController) -> None:

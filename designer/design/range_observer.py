@@ -18,7 +18,7 @@ that row:
 
 * predict every control period: ``xi <- Phi xi``, ``P <- Phi P Phi^T + Q dt``,
   ``Phi = exp(S dt)`` with each harmonic block damped by
-  ``rho = exp(-harmonic_damping dt V_d / T_x)`` (``rho`` times the rotation by
+  ``rho = exp(-seabed.harmonic_reversion V_d dt)`` (``rho`` times the rotation by
   ``Omega_i V_d dt``; the mean depth is not damped);
 * update on a valid sample: ``nu = z_pt - H xi``, ``s = H P H^T + sigma(r)^2``,
   ``k = P H^T / s``, ``xi <- xi + k nu``, ``P <- P - s k k^T``.
@@ -95,9 +95,11 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         applies each Kalman correction over the periods since the last accepted
         sample, at most this many, so that the pings' steps in the estimate do not
         become steps of ``q_ref`` at any ping rate), ``Phi`` (``exp(S dt)`` with the
-        harmonic blocks damped by ``exp(-harmonic_damping dt V_d / T_x)``, row-major
+        harmonic blocks damped by ``exp(-seabed.harmonic_reversion V_d dt)``, row-major
         nested lists), ``q_dt`` (diagonal of ``Q dt``, m^2), ``p0`` (diagonal of the
-        initial covariance, m^2), ``Omega`` (harmonic wavenumbers, rad/m),
+        initial covariance, m^2), ``Omega`` (harmonic wavenumbers, rad/m), ``damp_m``
+        (``seabed.harmonic_reversion``, 1/m: the damping of the harmonics per metre the
+        sample lies ahead or behind, as in ``Phi``),
         ``sigma0`` (m), ``sigma_rel`` (-), ``floor_sigmas``, ``gate_sigmas``,
         ``sigma_pitch`` (rad: the pitch the echo is placed with), ``rot_dt``
         (``Omega_i V_d dt``, rad: the blocks of ``dt S``), ``speed_p0`` and
@@ -162,6 +164,9 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         "q_dt": q_dt,
         "p0": p0,
         "Omega": Omega,
+        # the harmonics' reversion per metre ahead (1/m): the row of a sample d ahead is
+        # the prediction's own, exp(-damp_m |d|) on each harmonic (design notes, item 17)
+        "damp_m": float(cfg.seabed.harmonic_reversion),
         # independent noises add in variance: the roughness (correlated, as its long-run
         # variance), the instrument's constant part, the [disturbance] altitude noise
         # (uniform within its bound: std b/sqrt 3)
