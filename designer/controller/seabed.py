@@ -1,6 +1,7 @@
 """The seabed estimator of the echo-sounder path in the Python reference: the answering
-direction, the measurement row ``H(d)`` (the exo-system's ``F exp(S d / V_d)``, damped), the exo-state Kalman filter
-with its speed scale, the slope tracker and the spreading of the corrections
+direction, the measurement row ``H(d)`` (the exo-system's ``F exp(S d / V_d)``, damped as
+the prediction damps it), the exo-state Kalman filter with its speed scale, the slope
+tracker and the spreading of the corrections
 (``bf_answer`` ... ``bf_trk_update`` of the generated C; :mod:`.reference`)."""
 
 from __future__ import annotations
