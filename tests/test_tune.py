@@ -31,9 +31,9 @@ RAW = ROOT / "tests" / "data" / "bathymetry_raw"
 pytestmark = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
 
 #: A tiny, fast case: 3 + 3 cuts of 95 m (180 s runs), the base and one N = 1 candidate
-#: with two seabed observers.
+#: with two seabed observers and two echo-sounder mounts.
 FAST = ["--train-cuts", "3", "--test-cuts", "3", "--t-final", "180", "--max-candidates", "1",
-        "--max-harmonics", "1", "--seed", "2", "--observer-scales", "1,0.5"]
+        "--max-harmonics", "1", "--seed", "2", "--observer-scales", "1,0.5", "--mounts", "0,35"]
 OUTPUTS = ("config.toml", "tune.json", "report.md", "survey_map.png", "spectrum.png",
            "held_out_e_ss_inf.png")
 GEOGRAPHIC = [1, 1, 0, 3, 1024, 0, 1, 2, 1025, 0, 1, 1, 2048, 0, 1, 4326]
@@ -108,14 +108,19 @@ def test_config_loads_with_the_chosen_design(tuned: Path, survey: Path) -> None:
     assert cfg.safety == base.safety and cfg.vehicle == base.vehicle
     # the seabed model: the walks scaled with the observer, no slope process for "-exo",
     # the roughness fitted to the survey's spectrum above the candidate's band
-    exo_only = ch["label"].endswith("-exo")
+    exo_only = "-exo" in ch["label"]
     assert cfg.seabed.slope_walk == (0.0 if exo_only else pytest.approx(
         scale * base.seabed.slope_walk, rel=1e-12))
     assert cfg.seabed.mean_walk == pytest.approx(scale * base.seabed.mean_walk, rel=1e-12)
     assert cfg.range_observer == base.range_observer
-    if ch["label"] != "base":
+    if not ch["label"].startswith("base"):  # base-mM: the base at another mount
         assert cfg.seabed.roughness_c > 0.0 and cfg.seabed.roughness_c != base.seabed.roughness_c
     assert cfg.sensor.preset == "imagenex852"  # designed for the instrument it flew with
+    # the mount is chosen with the rest (issue 21, item 3), among the ones tried
+    assert ch["mount_deg"] in (0.0, 35.0) and abs(ch["mount_deg"]) <= 45.0
+    assert j["options"]["mounts_deg"] == [0.0, 35.0]
+    assert (cfg.sensor.mount_deg or 0.0) == ch["mount_deg"]
+    assert f"echo-sounder mount = {ch['mount_deg']:g} deg" in text
 
 
 def _strict(text: str) -> Any:
@@ -140,11 +145,15 @@ def test_tune_json_keys(tuned: Path) -> None:
     seeds = [c["seed"] for c in j["cuts"]["train"] + j["cuts"]["test"]]
     assert len(set(seeds)) == 6  # every cut its own noise seed
     labels = [c["label"] for c in j["candidates"]]
-    assert sorted(labels) == ["base", "c1", "c1-exo", "c1-x0.5", "c1-x0.5-exo"]
+    assert sorted(labels) == sorted(["base", "base-m35"] + [
+        f"c1{x}{e}-m{m}" for x in ("", "-x0.5") for e in ("", "-exo") for m in (0, 35)])
     assert labels[0] == j["chosen"]["label"]
     for c in j["candidates"]:  # -exo: the same candidate without the slope tracker
-        if c["label"] != "base":
-            assert c["analysis"]["tracker"] is not c["label"].endswith("-exo")
+        if c["label"].startswith("c"):
+            assert c["analysis"]["tracker"] is ("-exo" not in c["label"])
+        # -mM: designed for, and flown with, the echo sounder mounted M deg forward
+        want = 0.0 if c["label"] == "base" else float(c["label"].rsplit("-m", 1)[1])
+        assert c["mount_deg"] == want and c["analysis"].get("mount_deg", 0.0) == want
     for c in j["candidates"]:
         assert c["designed"] and len(c["train"]) == 3
         # the stated criterion gives the stated score
@@ -207,8 +216,8 @@ def test_refuses_a_user_folder_before_any_work(survey: Path, tmp_path: Path,
 
 # --- safety (issue 23, item 3) ---------------------------------------------------------
 
-#: Fewer candidates than FAST: the base and c1 with and without the tracker.
-SMALL = [*FAST[:-2], "--observer-scales", "1"]
+#: Fewer candidates than FAST: the base and c1 with and without the tracker, one mount.
+SMALL = [*FAST[:-4], "--observer-scales", "1", "--mounts", "0"]
 
 
 def test_no_safe_candidate_exits_1_and_writes_nothing(survey: Path, tmp_path: Path,
@@ -294,6 +303,8 @@ def test_geographic_degrees_without_a_usable_cell_size(
     (["--sensor", "sonar9000"], "--sensor"), (["--pitch-budget-deg", "95"],
                                               "--pitch-budget-deg"),
     (["--config", "no_such_config"], "config"), (["--criterion", "best"], "tune"),
+    (["--mounts", "0,50"], "--mounts"), (["--mounts", "0,0"], "--mounts"),
+    (["--mounts", "ten"], "--mounts"),
 ])
 def test_bad_options(survey: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
                      args: list[str], field: str) -> None:

@@ -93,6 +93,10 @@ def register(subparsers: Any) -> None:
                    metavar="F,F", help="seabed observers tried with every candidate: the "
                    "base's gains.L2_poles times each factor (default "
                    + ",".join(f"{v:g}" for v in d.observer_scales) + ")")
+    p.add_argument("--mounts", default=",".join(f"{v:g}" for v in d.mounts_deg),
+                   metavar="DEG,DEG", help="echo-sounder mount angles tried with every "
+                   "candidate (sensor.mount_deg, deg forward, within +/-45; default "
+                   + ",".join(f"{v:g}" for v in d.mounts_deg) + ")")
     p.add_argument("--criterion", default=d.criterion.value,
                    choices=[c.value for c in Criterion],
                    help="statistic of e_ss_inf over the training cuts that ranks the "
@@ -126,10 +130,15 @@ def _options(args: argparse.Namespace) -> TuneOptions:
     except ValueError:
         raise ConfigError("--observer-scales", f"expected numbers separated by commas, got "
                           f"{args.observer_scales!r}") from None
+    try:
+        mounts = tuple(float(v) for v in str(args.mounts).split(","))
+    except ValueError:
+        raise ConfigError("--mounts", f"expected angles (deg) separated by commas, got "
+                          f"{args.mounts!r}") from None
     o = TuneOptions(train_cuts=args.train_cuts, test_cuts=args.test_cuts,
                     cut_length_m=args.cut_length, t_final=args.t_final, seed=args.seed,
                     max_candidates=args.max_candidates, max_harmonics=args.max_harmonics,
-                    observer_scales=scales, criterion=criterion,
+                    observer_scales=scales, mounts_deg=mounts, criterion=criterion,
                     pitch_budget_deg=args.pitch_budget_deg,
                     min_altitude_m=args.min_altitude, sensor=args.sensor,
                     disturbed=not args.nominal, workers=args.workers, dask=args.dask)
@@ -152,6 +161,7 @@ def command_line(args: argparse.Namespace) -> str:
     parts += ["--seed", str(args.seed), "--max-candidates", str(args.max_candidates),
               "--max-harmonics", str(args.max_harmonics), "--observer-scales",
               ",".join(f"{float(v):g}" for v in str(args.observer_scales).split(",")),
+              "--mounts", ",".join(f"{float(v):g}" for v in str(args.mounts).split(",")),
               "--criterion", str(args.criterion)]
     if args.pitch_budget_deg is not None:
         parts += ["--pitch-budget-deg", f"{args.pitch_budget_deg:g}"]

@@ -80,9 +80,21 @@ def _poles_for(base: Config, n: int) -> tuple[float, ...] | None:
     return tuple(poles[0] + k * step for k in range(2 * n + 1))
 
 
+def mount_toml(base: Config, name: str, mount_deg: float) -> str:
+    """The TOML of ``base`` with the echo sounder mounted at ``mount_deg`` (deg,
+    ``sensor.mount_deg``); everything else the base's."""
+    d = base.to_dict()
+    d["sensor"]["mount_deg"] = float(mount_deg)
+    data: dict[str, Any] = {sec: {k: v for k, v in vals.items() if v is not None}
+                            for sec, vals in d.items() if isinstance(vals, dict)}
+    data["name"] = name
+    return config_toml(from_dict(data, name=name))
+
+
 def candidate_toml(base: Config, cand: Candidate, name: str, *,
                    observer_scale: float = 1.0, tracker: bool = True,
-                   spectrum: Spectrum | None = None) -> str:
+                   spectrum: Spectrum | None = None,
+                   mount_deg: float | None = None) -> str:
     """The TOML of ``base`` with the candidate's ``[exo]``, collocation box and observer.
 
     ``exo.N``, ``exo.T_x``, ``exo.amplitude`` and ``collocation.half_width`` are the
@@ -96,7 +108,8 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     ``[seabed]`` (``roughness_c``, ``roughness_beta``) is its power-law fit above the
     candidate's ride-over wavenumber
     (:func:`..design.seabed_model.ride_over_wavenumber`), up to the base's ``roughness_k_hi``
-    (:func:`..seabed.analysis.roughness_fit`).
+    (:func:`..seabed.analysis.roughness_fit`); ``mount_deg`` (deg)
+    replaces ``sensor.mount_deg`` (``None``: the base's).
 
     Raises
     ------
@@ -119,6 +132,8 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
         d["seabed"][key] = float(d["seabed"][key]) * observer_scale
     if not tracker:
         d["seabed"]["slope_walk"] = 0.0
+    if mount_deg is not None:
+        d["sensor"]["mount_deg"] = float(mount_deg)
     d["exo"].update(N=n, T_x=float(cand.T_x), amplitude=float(cand.amplitude))
     d["collocation"]["half_width"] = float(cand.half_width)
     if n != base.exo.N:

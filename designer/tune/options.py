@@ -29,6 +29,8 @@ T_SS_FRACTION = 0.25
 BASELINES = ("simple", "pid")
 #: Key of the base design's held-out runs (the design one would use without tuning).
 BASE_KEY = "base"
+#: Largest |sensor.mount_deg| tune may try (deg): the configuration's own bound.
+MOUNT_MAX_DEG = 45.0
 #: Per-run metrics kept in ``tune.json``.
 METRIC_KEYS = ("e_ss_inf", "e_ss_2", "e_ss_rms", "altitude_min", "theta_max_deg",
                "q_ref_rms", "theta_rms_deg", "converged", "contact", "diverged")
@@ -96,6 +98,14 @@ class TuneOptions:
         harmonics; 2 and 4: faster, which short sand waves need: on the Portsmouth BAG
         the choice is a x4 observer), and the Kalman observer's process gains times its
         square.
+    mounts_deg : tuple of float
+        Echo-sounder mount angles tried with every candidate (``sensor.mount_deg``, deg
+        forward from the body's down axis, within +/-45): each candidate is designed for,
+        and flies with, each of them (labels ``...-m20``), and the base is flown at each
+        one besides its own (``base-m20``). Default 0, 20 and 40 deg: a forward beam sees
+        the seabed ahead (design notes, item 17); on the Portsmouth BAG's training cuts
+        e_ss_inf falls with the tilt up to 40 deg, and beyond 40 deg the beam's axis at
+        the envelope's 45-deg pitch lies beyond 80 deg from the vertical.
     criterion : Criterion
         Ranking statistic of ``e_ss_inf`` over the training cuts.
     pitch_budget_deg : float or None
@@ -122,6 +132,7 @@ class TuneOptions:
     max_candidates: int = 4
     max_harmonics: int = 2
     observer_scales: tuple[float, ...] = (1.0, 0.5, 2.0, 4.0)
+    mounts_deg: tuple[float, ...] = (0.0, 20.0, 40.0)
     criterion: Criterion = Criterion.P95
     pitch_budget_deg: float | None = None
     min_altitude_m: float = MIN_ALTITUDE_M
@@ -145,6 +156,12 @@ class TuneOptions:
                            and math.isfinite(v) and 0.0 < v <= 10.0 for v in sc)):
             raise ConfigError("--observer-scales", f"must be distinct numbers in (0, 10], got "
                               f"{sc!r}")
+        mo = self.mounts_deg
+        if (not isinstance(mo, tuple) or not mo or len(set(mo)) != len(mo)
+                or not all(isinstance(v, int | float) and not isinstance(v, bool)
+                           and math.isfinite(v) and abs(v) <= MOUNT_MAX_DEG for v in mo)):
+            raise ConfigError("--mounts", f"must be distinct angles within +/-"
+                              f"{MOUNT_MAX_DEG:g} deg, got {mo!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError("--seed", f"must be an integer >= 0, got {self.seed!r}")
         _finite_positive("--t-final", self.t_final)
@@ -198,6 +215,8 @@ class CandidateResult:
         ``exo.amplitude`` (m).
     half_width : float
         Collocation box half-width (m).
+    mount_deg : float
+        The echo sounder's mount (``sensor.mount_deg``, deg) it is designed for and flies.
     analysis : dict
         The survey analysis' figures (coverage, score, box slope; empty for ``base``).
     config_text : str
@@ -221,6 +240,7 @@ class CandidateResult:
     T_x: float
     amplitude: float
     half_width: float
+    mount_deg: float
     analysis: dict[str, Any]
     config_text: str
     error: str | None = None
@@ -234,7 +254,8 @@ class CandidateResult:
         """The candidate's entry of ``tune.json``."""
         out: dict[str, Any] = {
             "label": self.label, "N": self.N, "T_x": self.T_x, "amplitude": self.amplitude,
-            "half_width": self.half_width, "analysis": self.analysis,
+            "half_width": self.half_width, "mount_deg": self.mount_deg,
+            "analysis": self.analysis,
             "designed": self.error is None, "error": self.error, "design": self.design,
             "score": self.score, "feasible": self.feasible,
             "why_infeasible": self.why_infeasible, "train": self.per_cut,

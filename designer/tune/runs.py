@@ -21,10 +21,12 @@ _Designed = tuple[dict[str, str] | None, dict[str, Any], str]
 
 def _design_worker(item: tuple[tuple[str, ...], str]) -> list[_Designed]:
     """Design the candidates of ``item``'s texts, which differ only in ``[seabed]`` (the
-    slope process, and so the slope tracker, on and off), so that the regulator is
-    designed once: for each ``(C sources or None, design figures, error or "")``."""
+    slope process, and so the slope tracker, on and off) and ``sensor.mount_deg``, so that
+    the regulator is designed once: for each ``(C sources or None, design figures,
+    error or "")``."""
     from ..controller.emit import render_controller
     from ..design import run_design
+    from ..design.clearance import clearance_params
     from ..regulator import RegulatorError
 
     texts, name = item
@@ -40,7 +42,9 @@ def _design_worker(item: tuple[tuple[str, ...], str]) -> list[_Designed]:
     summary["lambda_critical"] = j["stability"].get("lambda_critical")
     out: list[_Designed] = []
     for cfg in cfgs:
-        files = render_controller(dataclasses.replace(design, cfg=cfg))
+        # the clearance layer's look-ahead depends on the mount: each variant's own
+        clr = clearance_params(cfg, cfg.sampling.dt_control)
+        files = render_controller(dataclasses.replace(design, cfg=cfg, clearance=clr))
         out.append(({n: files[n] for n in ("bf_controller.h", "bf_controller.c")},
                     dict(summary), ""))
     return out

@@ -39,7 +39,14 @@ from ..sim.pid_search import search_pid
 from ..sim.run import run_warnings
 from ..sim.runspec import build_spec
 from ..sim.scenario import Scenario, SimOptions
-from .configs import _parse_toml, candidate_toml, config_toml, file_sha256, with_flown_sensor
+from .configs import (
+    _parse_toml,
+    candidate_toml,
+    config_toml,
+    file_sha256,
+    mount_toml,
+    with_flown_sensor,
+)
 from .options import (
     BASE_KEY,
     BASELINES,
@@ -69,6 +76,7 @@ class _Entry:
     T_x: float
     amplitude: float
     half_width: float
+    mount_deg: float
     info: dict[str, Any]
     text: str
     error: str | None
@@ -79,7 +87,7 @@ class TunePlan:
     """What :func:`plan_tune` decided: the survey, the cuts, the analysis, the candidates.
 
     ``groups`` lists the entries (indices) that share one regulator design (they differ
-    only in the slope tracker).
+    only in the slope tracker and the echo sounder's mount).
     """
 
     survey: str
@@ -144,31 +152,46 @@ def plan_tune(survey: str | os.PathLike[str], base: Config, o: TuneOptions, say:
                           max_harmonics=o.max_harmonics, box_margin=base.collocation.box_margin,
                           max_candidates=o.max_candidates)
     say(f"survey analysis: {len(proposed)} candidates from {len(train)} training cuts")
+    base_mount = sensor.echo.mount_deg
     entries = [_Entry(BASE_KEY, base.exo.N, base.exo.T_x, base.exo.amplitude, base.half_width,
-                      {}, config_toml(base), None)]
+                      base_mount, {}, config_toml(base), None)]
     trackers = (True, False) if base.seabed.slope_walk > 0.0 else (False,)
+    # the mount (issue 21, item 3) is a design variable like the others: every candidate
+    # with each of o.mounts_deg, the base at each one besides its own; the regulator
+    # does not depend on it, so the variants share one design (runs._design_worker)
     groups: list[list[int]] = [[0]]
+    for m in o.mounts_deg:
+        if float(m) != base_mount:
+            groups[0].append(len(entries))
+            entries.append(_Entry(f"{BASE_KEY}-m{m:g}", base.exo.N, base.exo.T_x,
+                                  base.exo.amplitude, base.half_width, float(m),
+                                  {"observer_scale": 1.0,
+                                   "tracker": bool(base.seabed.slope_walk > 0.0),
+                                   "mount_deg": float(m)},
+                                  mount_toml(base, f"{base.name}_tuned", m), None))
     for k, c in enumerate(proposed, start=1):
         for scale in o.observer_scales:
             group: list[int] = []
-            for trk in trackers:
-                info = {"rank": k, "anchor": c.anchor, "coverage": c.coverage,
-                        "score": c.score, "box_slope_deg": c.box_slope_deg,
-                        "within_envelope": c.within_envelope,
-                        "harmonic_amplitudes": list(c.harmonic_amplitudes),
-                        "observer_scale": scale, "tracker": trk}
-                try:
-                    text, err = candidate_toml(base, c, f"{base.name}_tuned",
-                                               observer_scale=scale, tracker=trk,
-                                               spectrum=spectrum), None
-                except ConfigError as exc:
-                    text, err = "", str(exc)
-                label = (f"c{k}" if scale == 1.0 else f"c{k}-x{scale:g}") \
-                    + ("-exo" if trk is False and len(trackers) > 1 else "")
-                if err is None:
-                    group.append(len(entries))
-                entries.append(_Entry(label, c.N, c.T_x, c.amplitude, c.half_width, info,
-                                      text, err))
+            for m in o.mounts_deg:
+                for trk in trackers:
+                    info = {"rank": k, "anchor": c.anchor, "coverage": c.coverage,
+                            "score": c.score, "box_slope_deg": c.box_slope_deg,
+                            "within_envelope": c.within_envelope,
+                            "harmonic_amplitudes": list(c.harmonic_amplitudes),
+                            "observer_scale": scale, "tracker": trk, "mount_deg": float(m)}
+                    try:
+                        text, err = candidate_toml(base, c, f"{base.name}_tuned",
+                                                   observer_scale=scale, tracker=trk,
+                                                   spectrum=spectrum, mount_deg=m), None
+                    except ConfigError as exc:
+                        text, err = "", str(exc)
+                    label = (f"c{k}" if scale == 1.0 else f"c{k}-x{scale:g}") \
+                        + ("-exo" if trk is False and len(trackers) > 1 else "") \
+                        + (f"-m{m:g}" if len(o.mounts_deg) > 1 else "")
+                    if err is None:
+                        group.append(len(entries))
+                    entries.append(_Entry(label, c.N, c.T_x, c.amplitude, c.half_width,
+                                          float(m), info, text, err))
             if group:
                 groups.append(group)
     # the largest tables first, so that the worker processes finish together
@@ -218,10 +241,11 @@ def design_candidates(p: TunePlan, workers: int, say: Say, bars: bool = False
 def _sim_options(p: TunePlan, o: TuneOptions) -> Callable[[Seabed, int], SimOptions]:
     scenario = Scenario.from_config(p.base) if o.disturbed else Scenario()
 
-    def opts(sb: Seabed, seed: int) -> SimOptions:
+    def opts(sb: Seabed, seed: int, sensor: sns.Sensors | None = None) -> SimOptions:
+        # the plant flies the instrument the design assumes (its mount); default p.sensor
         return SimOptions(t_final=o.t_final, t_ss=T_SS_FRACTION * o.t_final,
                           z0=float(sb.depth_at(0.0)) - p.base.mission.h_d, scenario=scenario,
-                          seed=seed, log_dt=None, sensor=p.sensor)
+                          seed=seed, log_dt=None, sensor=sensor or p.sensor)
 
     return opts
 
@@ -240,10 +264,11 @@ def fly_training(p: TunePlan, designed: Mapping[int, _Designed], o: TuneOptions,
             continue
         cfg = _parse_toml(p.entries[i].text, p.name)
         cfgs[i] = cfg
+        flown = sns.from_config(cfg)
         items = []
         for j, sb in enumerate(p.train):
-            items.append((run_id, build_spec(cfg, sb, "regulator", opts(sb, p.seeds_train[j]),
-                                             np.zeros(0))))
+            items.append((run_id, build_spec(cfg, sb, "regulator",
+                                             opts(sb, p.seeds_train[j], flown), np.zeros(0))))
             index[run_id] = (i, j)
             run_id += 1
         jobs.append(_Job(files, items))
@@ -298,14 +323,15 @@ def choose(p: TunePlan, designed: Mapping[int, _Designed],
             err = designed[i][2]
         if err is not None or i not in per:
             ranked.append(CandidateResult(e.label, e.N, e.T_x, e.amplitude, e.half_width,
-                                          e.info, e.text, error=err))
+                                          e.mount_deg, e.info, e.text, error=err))
             continue
         pc = per[i]
         score = o.criterion.reduce([m["e_ss_inf"] for m in pc])
         ok, why = _feasibility(pc, o.min_altitude_m, p.budget)
-        ranked.append(CandidateResult(e.label, e.N, e.T_x, e.amplitude, e.half_width, e.info,
-                                      e.text, design=designed[i][1], per_cut=pc, score=score,
-                                      feasible=ok, why_infeasible=why))
+        ranked.append(CandidateResult(e.label, e.N, e.T_x, e.amplitude, e.half_width,
+                                      e.mount_deg, e.info, e.text, design=designed[i][1],
+                                      per_cut=pc, score=score, feasible=ok,
+                                      why_infeasible=why))
     order = sorted(range(len(ranked)), key=lambda k: (ranked[k].error is not None,
                                                       not ranked[k].feasible,
                                                       ranked[k].score, k))
@@ -341,7 +367,8 @@ def fly_held_out(p: TunePlan, chosen_i: int, cfgs: Mapping[int, Config],
                  ) -> dict[str, list[dict[str, Any]]]:
     """Fly the chosen design, the baselines (``pid`` with ``pid_tuning``) and the base
     design as it is over the held-out cuts (``{"regulator" | "simple" | "pid" | "base":
-    [metrics per cut]}``)."""
+    [metrics per cut]}``). Each regulator flies the mount it is designed for; the
+    baselines fly the base's instrument, on which ``pid`` was tuned."""
     opts = _sim_options(p, o)
     chosen_cfg = cfgs[chosen_i]
     flown: list[tuple[str, str, Config, dict[str, str] | None, np.ndarray]] = [
@@ -358,8 +385,10 @@ def fly_held_out(p: TunePlan, chosen_i: int, cfgs: Mapping[int, Config],
     rid = 0
     for key, ctrl, cfg, files, params in flown:
         items = []
+        flown_sensor = sns.from_config(cfg) if ctrl == "regulator" else p.sensor
         for j, sb in enumerate(p.test):
-            items.append((rid, build_spec(cfg, sb, ctrl, opts(sb, p.seeds_test[j]), params)))
+            items.append((rid, build_spec(cfg, sb, ctrl, opts(sb, p.seeds_test[j], flown_sensor),
+                                          params)))
             index[rid] = (key, j)
             rid += 1
         jobs.append(_Job(files, items))
@@ -377,7 +406,8 @@ def fly_held_out(p: TunePlan, chosen_i: int, cfgs: Mapping[int, Config],
 def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | None = None, *,
          base_source: str = "", progress: Say | None = None, bars: bool = False
          ) -> TuneResult:
-    """Choose ``T_x``, ``N`` and the box for a survey by simulation (module docstring).
+    """Choose ``T_x``, ``N``, the box, the observer and the echo sounder's mount for a
+    survey by simulation (module docstring).
 
     Parameters
     ----------
@@ -425,8 +455,8 @@ def tune(survey: str | os.PathLike[str], base: Config, options: TuneOptions | No
     chosen = ranked[0]
     chosen_i = [e.label for e in p.entries].index(chosen.label)
     say(f"chose {chosen.label}: N = {chosen.N}, T_x = {chosen.T_x:.4g} m, box "
-        f"{chosen.half_width:.3g} m ({o.criterion.value} e_ss_inf {chosen.score:.3g} m, "
-        "feasible)")
+        f"{chosen.half_width:.3g} m, mount {chosen.mount_deg:g} deg ({o.criterion.value} "
+        f"e_ss_inf {chosen.score:.3g} m, feasible)")
     pid = tune_pid(p, cfgs[chosen_i], len(cfgs), o, say)
     test_runs = fly_held_out(p, chosen_i, cfgs, designed, o, workers, address, say, bars,
                              pid_tuning=pid.tuning)

@@ -31,7 +31,7 @@ def config_file(r: TuneResult, command: str) -> str:
         f"# command: {command}",
         f"# base configuration: {r.base_source}; candidate {c.label}: N = {c.N}, "
         f"T_x = {c.T_x:.6g} m, amplitude = {c.amplitude:.6g} m, box half-width = "
-        f"{c.half_width:.6g} m",
+        f"{c.half_width:.6g} m, echo-sounder mount = {c.mount_deg:g} deg",
         f"# criterion: {r.options.criterion.value} of e_ss_inf over {len(r.train)} training "
         f"cuts = {_f(c.score, 4)} m ("
         + ("feasible" if c.feasible else "NOT feasible: " + c.why_infeasible) + ")",
@@ -57,6 +57,8 @@ def tune_json(r: TuneResult, command: str) -> dict[str, Any]:
                     "cut_length_m": r.cut_length_m, "t_final": o.t_final,
                     "t_ss": T_SS_FRACTION * o.t_final, "seed": o.seed,
                     "max_candidates": o.max_candidates, "max_harmonics": o.max_harmonics,
+                    "observer_scales": list(o.observer_scales),
+                    "mounts_deg": list(o.mounts_deg),
                     "criterion": o.criterion.value, "pitch_budget_deg": r.pitch_budget_deg,
                     "min_altitude_m": o.min_altitude_m, "sensor": r.sensor,
                     "scenario": "disturbed" if o.disturbed else "nominal"},
@@ -85,6 +87,7 @@ def tune_json(r: TuneResult, command: str) -> dict[str, Any]:
         "candidates": [c.to_json() for c in r.candidates],
         "chosen": {"label": r.chosen.label, "N": r.chosen.N, "T_x": r.chosen.T_x,
                    "amplitude": r.chosen.amplitude, "half_width": r.chosen.half_width,
+                   "mount_deg": r.chosen.mount_deg,
                    "score": r.chosen.score, "feasible": r.chosen.feasible,
                    "held_out_clear": r.held_out_clear},
         "held_out": {
@@ -108,7 +111,7 @@ def tune_json(r: TuneResult, command: str) -> dict[str, Any]:
 
 def _candidate_row(c: CandidateResult, chosen: str) -> str:
     a = c.analysis
-    cov = _f(a.get("coverage"), 2) if a else "(base)"
+    cov = _f(a.get("coverage"), 2) if "rank" in a else "(base)"
     if c.error is not None:
         status = f"not designed: {c.error}"
     elif c.feasible:
@@ -123,7 +126,8 @@ def _candidate_row(c: CandidateResult, chosen: str) -> str:
     scale = a.get("observer_scale", 1.0) if a else 1.0
     slope = "" if not a or a.get("tracker", True) else ", exo slope"
     return (f"| {name} | {c.N} | {c.T_x:.2f} | {c.amplitude:.3f} | {c.half_width:.3f} | "
-            f"x{scale:g}{slope} | {cov} | {_f(c.score)} | {_f(alt, 2)} | {_f(pitch, 1)} | "
+            f"x{scale:g}{slope} | {c.mount_deg:g} | {cov} | {_f(c.score)} | {_f(alt, 2)} | "
+            f"{_f(pitch, 1)} | "
             f"{status} |")
 
 
@@ -148,7 +152,8 @@ def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
         "## Result",
         "",
         f"Chosen: **{c.label}**, `N = {c.N}`, `T_x = {c.T_x:.4g} m`, amplitude "
-        f"{c.amplitude:.3g} m, box half-width {c.half_width:.3g} m "
+        f"{c.amplitude:.3g} m, box half-width {c.half_width:.3g} m, echo sounder mounted "
+        f"{c.mount_deg:g} deg forward "
         f"(`config.toml`; `bottomfollow design config.toml` designs it).",
         "",
     ]
@@ -172,7 +177,10 @@ def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
         "observer of the factors " + ", ".join(f"{v:g}" for v in o.observer_scales)
         + " on the base's gains.L2_poles (extended to 2N + 1 poles with the spacing of its "
         "first two), each with the base's slope tracker and, if it has one, without it "
-        "(\"exo slope\": the law's slope from the exo-state).",
+        "(\"exo slope\": the law's slope from the exo-state), each designed for and flown "
+        "with the echo sounder mounted at each of " + ", ".join(f"{v:g}" for v in o.mounts_deg)
+        + " deg (sensor.mount_deg; the base too, at each besides its own); the baselines "
+        "fly the base's mount.",
         "",
         f"Criterion: the {o.criterion.describe()} of e_ss_inf over the training cuts (a "
         f"diverged run counts as inf). Feasible: {j['criterion']['feasible']}. Ranking: "
@@ -200,12 +208,12 @@ def report_md(r: TuneResult, command: str, j: Mapping[str, Any]) -> str:
         "",
         f"`score` = {o.criterion.value} of e_ss_inf (m); `alt min` and `pitch max` are over "
         "all training runs; `observer` = the factor on the base's seabed observer poles "
-        "(gains.L2_poles); `coverage` = fraction of the followable slope energy the "
-        "exo-system covers (survey analysis). Best first.",
+        "(gains.L2_poles); `mount` = sensor.mount_deg (deg); `coverage` = fraction of the "
+        "followable slope energy the exo-system covers (survey analysis). Best first.",
         "",
-        "| candidate | N | T_x (m) | amplitude (m) | box (m) | observer | coverage | score (m) | "
-        "alt min (m) | pitch max (deg) | status |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| candidate | N | T_x (m) | amplitude (m) | box (m) | observer | mount (deg) | "
+        "coverage | score (m) | alt min (m) | pitch max (deg) | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     lines += [_candidate_row(x, c.label) for x in r.candidates]
     lines += [
