@@ -387,3 +387,103 @@ def test_envelope_on_the_ahrs_pitch(designs: dict[str, Design]) -> None:
         ref.init_range(40.0, 5.0, 0.0)
         _, q_nan, _ = ref.step_range(40.0, 5.0, 1, math.nan)
         assert abs(q_nan) < abs(q)
+
+
+# --- the beam's preview (issue 21, item 3; design notes, item 17) ----------------------
+
+
+def _plane_range(x_v: float, z_v: float, z0: float, s: float, axis: float, half: float
+                 ) -> tuple[float, float]:
+    """The first echo of a cone of half-angle ``half`` about ``axis`` (rad from the
+    vertical, forward positive) over the plane ``z = z0 + s x`` below ``(x_v, z_v)``:
+    the shortest range over the cone's directions, along the normal ``-atan(s)`` when the
+    cone holds it, else along the cone's edge nearest to it. Returns ``(r, phi)``."""
+    phi = min(max(-math.atan(s), axis - half), axis + half)
+    return (z0 + s * x_v - z_v) / (math.cos(phi) - s * math.sin(phi)), phi
+
+
+def _fly_plane(mount: float, slope: float, t_end: float = 300.0
+               ) -> tuple[ReferenceController, list[tuple[float, float, float]],
+                          list[tuple[float, float]], float]:
+    """``bf_step_range`` (the Python twin) flown at ``V_d``, level, ``h_d`` above the plane
+    ``z = 25 + slope x``, with a noise-free Imagenex 852 mounted ``mount`` deg forward (its
+    cone, processing delay and travel time; the AHRS gives the exact pitch 0). Returns the
+    controller, the placed samples ``(x at the update, d, depth)``, the true echo points
+    ``(x, z)`` of the same pings, and the final ``x``."""
+    from bottomfollow.designer.design.clearance import clearance_params
+    from bottomfollow.designer.sim.sensors import from_config
+
+    base = _design(Sensor(preset="imagenex852"), "rng_oracle")
+    cfg = dataclasses.replace(base.cfg, sensor=Sensor(preset="imagenex852", mount_deg=mount))
+    design = dataclasses.replace(base, cfg=cfg, clearance=clearance_params(cfg, 0.01))
+    ref = ReferenceController(controller_params(design))
+    echo = from_config(cfg).echo
+    dt, V, h = ref.dt, ref.V_d, ref.h_d
+    axis, half = math.radians(mount), math.radians(0.5 * echo.beam_deg)
+    z0 = 25.0
+    placed: list[tuple[float, float, float]] = []
+    orig = ref._row
+    x_now = 0.0
+
+    def row(d: float) -> list[float]:
+        placed.append((x_now, d, ref.hist_buf[2 * ref.hist_head] + ref.z_ref))
+        return orig(d)
+
+    ref._row = row  # type: ignore[method-assign]
+    ref.init_range(z0 - h, _plane_range(0.0, z0 - h, z0, slope, axis, half)[0], 0.0)
+    every = int(round(1.0 / (echo.rate_hz * dt)))
+    pings: list[tuple[float, float]] = []
+    for k in range(1, int(round(t_end / dt)) + 1):
+        x_now = k * dt * V
+        fresh = k % every == 0
+        r = math.nan
+        if fresh:  # the range of the ping whose echo arrives now: dated by its latency
+            lat = 0.0
+            for _ in range(4):
+                x_p = x_now - V * lat
+                z_p = z0 + slope * x_p - h
+                r, phi = _plane_range(x_p, z_p, z0, slope, axis, half)
+                lat = echo.processing_delay_s + 2.0 * r / echo.sound_speed_mps
+            pings.append((x_p + r * math.sin(phi), z_p + r * math.cos(phi)))
+        ref.step_range(z0 + slope * x_now - h, r, fresh, 0.0)
+    return ref, placed, pings, x_now
+
+
+@pytest.mark.parametrize("slope", [0.0, 0.08])
+@pytest.mark.parametrize("mount", [0.0, 20.0, 40.0])
+def test_tilted_beam_places_echoes_on_the_seabed(mount: float, slope: float) -> None:
+    """Over a flat and a constant-slope plane every accepted echo is placed on the plane
+    (its depth is the plane's at the placed point, to the latency's rounding to a control
+    period, ``V_d dt`` along the track) and, once the slope is learnt, where the cone's
+    first echo came from; the tracker's slope is the plane's; over the flat plane the
+    estimate below the vehicle converges to the seabed at every mount."""
+    ref, placed, pings, x_end = _fly_plane(mount, slope)
+    V, dt = ref.V_d, ref.dt
+    assert len(placed) == len(pings) > 1000
+    # the answering direction comes from the exo-state's slope: when the cone holds the
+    # normal (0 deg on the slope) its error moves the echo until the slope is learnt
+    holds = slope != 0.0 and mount == 0.0
+    both = list(zip(placed, pings, strict=True))
+    late = [(p, q) for p, q in both if p[0] > 0.5 * x_end] if holds else both
+    tol = V * dt + (0.2 if holds else 1e-9)
+    assert max(abs((x_at + d) - xp) for (x_at, d, _), (xp, _zp) in late) <= tol
+    for (x_at, d, _), (_xp, zp) in late:
+        assert abs(zp - (25.0 + slope * (x_at + d))) <= abs(slope) * tol + 1e-9
+    assert abs(ref.trk[1] - slope) <= 0.005
+    if slope == 0.0:
+        assert abs(ref.seabed_estimate() - 25.0) <= 0.01
+
+
+@pytest.mark.xfail(strict=True, reason="design notes, item 17: on a steady ramp the "
+                   "exo-state (no ramp in its model) is biased below the vehicle when "
+                   "its samples lie ahead (0.25 m at 40 deg on a 0.08 slope)")
+@pytest.mark.parametrize("mount", [20.0, 40.0])
+def test_tilted_beam_estimate_below_on_a_ramp(mount: float) -> None:
+    ref, _placed, _pings, x_end = _fly_plane(mount, 0.08, 600.0)
+    assert abs(ref.seabed_estimate() - (25.0 + 0.08 * x_end)) <= 0.03
+
+
+def test_vertical_beam_estimate_below_on_a_ramp() -> None:
+    """The same ramp seen below the vehicle (0 deg): the estimate lags by a centimetre."""
+    ref, _placed, _pings, x_end = _fly_plane(0.0, 0.08, 600.0)
+    assert abs(ref.seabed_estimate() - (25.0 + 0.08 * x_end)) <= 0.03
