@@ -103,9 +103,9 @@ class TuneOptions:
         forward from the body's down axis, within +/-45): each candidate is designed for,
         and flies with, each of them (labels ``...-m20``), and the base is flown at each
         one besides its own (``base-m20``). Default 0, 20 and 40 deg: a forward beam sees
-        the seabed ahead (design notes, item 17); on the Portsmouth BAG's training cuts
-        e_ss_inf falls with the tilt up to 40 deg, and beyond 40 deg the beam's axis at
-        the envelope's 45-deg pitch lies beyond 80 deg from the vertical.
+        the seabed ahead (design notes, item 17; on the training cuts of the shipped
+        Portsmouth grid the base's p95 e_ss_inf is 0.66, 0.43 and 0.25 m at 0, 20 and
+        40 deg); three mounts triple the designs flown, so the grid is coarse.
     criterion : Criterion
         Ranking statistic of ``e_ss_inf`` over the training cuts.
     pitch_budget_deg : float or None
