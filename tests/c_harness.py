@@ -35,7 +35,7 @@ BITWISE_FLAGS = ["-ffp-contract=off"]
 #: gcc fuses sin+cos into).
 LIBM = {
     f + s
-    for f in ("sqrt", "fabs", "sin", "cos", "tan", "atan", "atan2", "fmod", "sincos")
+    for f in ("sqrt", "fabs", "sin", "cos", "tan", "atan", "atan2", "fmod", "sincos", "exp")
     for s in ("", "f")
 }
 
