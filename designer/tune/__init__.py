@@ -30,8 +30,11 @@ Rules (each is recorded in ``tune.json``):
   law's slope from the exo-state, which a seabed of sand waves, the harmonics' own,
   needs; design notes, item 15), each with the ``[seabed]`` roughness fitted to the
   training cuts' spectrum above its ride-over wavenumber (``docs/seabed-model.md``),
-  and, first,
-  the base configuration itself (label ``base``),
+  each with the echo sounder mounted at every angle of ``mounts_deg``
+  (``sensor.mount_deg``, label suffix ``-m20``; the plant flies that mount too: a
+  forward beam sees the seabed ahead, design notes, item 17), and, first, the base
+  configuration itself (label ``base``; flown as well at every other mount,
+  ``base-m20``),
   so the tuned design is compared with the design one would otherwise use. When ``N``
   differs from the base's, ``gains.L2_poles`` is extended with the spacing of its first
   two poles (``2N + 1`` poles); a base without

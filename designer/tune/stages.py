@@ -238,7 +238,7 @@ def design_candidates(p: TunePlan, workers: int, say: Say, bars: bool = False
     return dict(sorted(designed.items()))
 
 
-def _sim_options(p: TunePlan, o: TuneOptions) -> Callable[[Seabed, int], SimOptions]:
+def _sim_options(p: TunePlan, o: TuneOptions) -> Callable[..., SimOptions]:
     scenario = Scenario.from_config(p.base) if o.disturbed else Scenario()
 
     def opts(sb: Seabed, seed: int, sensor: sns.Sensors | None = None) -> SimOptions:
