@@ -431,6 +431,7 @@ def _fly_plane(mount: float, slope: float, t_end: float = 300.0
 
     ref._row = row  # type: ignore[method-assign]
     ref.init_range(z0 - h, _plane_range(0.0, z0 - h, z0, slope, axis, half)[0], 0.0)
+    assert echo.rate_hz is not None  # the Imagenex 852 pings at a rate
     every = int(round(1.0 / (echo.rate_hz * dt)))
     pings: list[tuple[float, float]] = []
     for k in range(1, int(round(t_end / dt)) + 1):
