@@ -101,15 +101,11 @@ def cmd_design(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
-    # the subcommands' modules import numpy, CasADi and the simulator: only here, so
-    # that ``bottomfollow --version`` (answered by :func:`main` before) stays quick
-    from . import bound as bound_cmd
-    from . import paper as paper_cmd
-    from . import sim as sim_cmd
-    from . import tune as tune_cmd
-
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every subcommand; with ``command="design"``, the one
+    that :func:`main` parses ``bottomfollow design ...`` with: ``design`` alone (the
+    other subcommands' modules import the simulator and tune, 0.3 s that ``design``
+    does not use; the messages are the same, since :class:`_Parser` prints no usage)."""
     p = _Parser(prog="bottomfollow", description="Design, simulate and generate the "
                 "bottom-following output regulator of a small AUV.")
     p.add_argument("--version", action="version", version=f"bottomfollow {__version__}")
@@ -128,9 +124,36 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("-v", "--verbose", action="store_true", help="every progress message on "
                    "stderr (default: on a terminal; otherwise one line per stage)")
     d.set_defaults(func=cmd_design)
+    if command == "design":
+        return p
+    # the subcommands' modules import numpy, CasADi and the simulator: only here, so
+    # that ``bottomfollow --version`` (answered by :func:`main` before) stays quick
+    from . import bound as bound_cmd
+    from . import paper as paper_cmd
+    from . import sim as sim_cmd
+    from . import tune as tune_cmd
+
     for mod in (sim_cmd, paper_cmd, tune_cmd, bound_cmd):
         mod.register(sub)
     return p
+
+
+def _failure(exc: Exception) -> tuple[int, str] | None:
+    """The exit code and message of an error that :func:`main` reports (``None``: not
+    one of those, it propagates). The error classes are imported here, on the error
+    path, so that ``design`` does not import the modules of tune and the seabeds."""
+    from ..design.stability import UnstableDesignError
+    from ..regulator import RegulatorError
+    from ..seabed import SeabedError
+    from ..tune import TuneError
+
+    if isinstance(exc, UsageError | ConfigError | SeabedError | OutputDirError):
+        return EXIT_USAGE, f"error: {exc}"
+    if isinstance(exc, RegulatorError | UnstableDesignError | TuneError):
+        return EXIT_FAILED, f"error: {exc}"
+    if isinstance(exc, RuntimeError | ArithmeticError | OSError):
+        return EXIT_FAILED, f"error: computation failed: {exc}"
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -139,29 +162,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         # what the parser's --version prints, without importing the subcommands
         print(f"bottomfollow {__version__}")
         return EXIT_OK
-    from ..design.stability import UnstableDesignError
-    from ..regulator import RegulatorError
-    from ..seabed import SeabedError
-    from ..tune import TuneError
-
+    words = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser("design" if words[:1] == ["design"] else None).parse_args(words)
         return int(args.func(args))
-    except UsageError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except (ConfigError, SeabedError, OutputDirError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except (RegulatorError, UnstableDesignError, TuneError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_FAILED
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return EXIT_FAILED
-    except (RuntimeError, ArithmeticError, OSError) as exc:
-        print(f"error: computation failed: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+    except Exception as exc:
+        failure = _failure(exc)
+        if failure is None:
+            raise
+        print(failure[1], file=sys.stderr)
+        return failure[0]
 
 
 if __name__ == "__main__":
