@@ -112,14 +112,33 @@ def _table_size(params: dict[str, Any]) -> str:
     return f"{t['n_axis']}^{t['dim']} points"
 
 
-def _environment() -> jinja2.Environment:
+#: The settings of the template environment (what jinja compiles the templates with).
+_SETTINGS: dict[str, Any] = {"trim_blocks": True, "lstrip_blocks": True,
+                             "keep_trailing_newline": True, "autoescape": False}
+
+
+def _bytecode_cache(folder: str | Path | None) -> jinja2.BytecodeCache | None:
+    """jinja's bytecode cache in a subfolder of ``folder`` named by jinja's version and
+    :data:`_SETTINGS` (jinja keys a compiled template by its source only); ``None`` when
+    ``folder`` is ``None`` or the subfolder cannot be made."""
+    if folder is None:
+        return None
+    tag = hashlib.sha256(f"jinja2 {jinja2.__version__} {sorted(_SETTINGS.items())}"
+                         .encode()).hexdigest()[:20]
+    sub = Path(folder) / tag
+    try:
+        sub.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return jinja2.FileSystemBytecodeCache(str(sub))
+
+
+def _environment(template_cache: str | Path | None = None) -> jinja2.Environment:
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
         undefined=jinja2.StrictUndefined,
-        trim_blocks=True,
-        lstrip_blocks=True,
-        keep_trailing_newline=True,
-        autoescape=False,
+        bytecode_cache=_bytecode_cache(template_cache),
+        **_SETTINGS,
     )
     env.filters["real"] = c_real
     return env
@@ -147,8 +166,18 @@ def _state_rows(params: dict[str, Any]) -> list[dict[str, str]]:
             for d, m in zip(decls, params["state"], strict=True)]
 
 
-def render_params(params: dict[str, Any]) -> dict[str, str]:
+def render_params(params: dict[str, Any], template_cache: str | Path | None = None
+                  ) -> dict[str, str]:
     """Render the C files from :func:`bottomfollow.designer.controller.params.controller_params`.
+
+    Parameters
+    ----------
+    params : dict
+        The controller parameters.
+    template_cache : path, optional
+        A folder where the compiled templates are kept between processes (jinja's
+        bytecode cache: compiling the templates takes 0.5 s); the files are the same
+        with or without it.
 
     Returns
     -------
@@ -156,7 +185,7 @@ def render_params(params: dict[str, Any]) -> dict[str, str]:
         File name -> text, for ``bf_controller.h``, ``bf_controller.c`` and
         ``CMakeLists.txt``.
     """
-    env = _environment()
+    env = _environment(template_cache)
     digest = params_digest(params)
     common = {
         "p": params,

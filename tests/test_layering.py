@@ -21,8 +21,9 @@ FOLDERS = {"bottomfollow": ROOT / "bottomfollow", "bottomfollow.designer": ROOT 
 LAYERS = [
     ["bottomfollow", "bottomfollow.examples"],
     ["bottomfollow.codegen"],
-    ["bottomfollow.designer.config", "bottomfollow.designer.instruments",
-     "bottomfollow.designer.outdir", "bottomfollow.designer.strictjson"],
+    ["bottomfollow.designer.cache", "bottomfollow.designer.config",
+     "bottomfollow.designer.instruments", "bottomfollow.designer.outdir",
+     "bottomfollow.designer.strictjson"],
     ["bottomfollow.designer.model"],
     ["bottomfollow.designer.regulator"],
     ["bottomfollow.designer.design", "bottomfollow.designer.seabed"],

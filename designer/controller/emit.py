@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ...codegen.render import render_params
+from .. import cache
 from .params import controller_params
 
 
@@ -21,9 +22,10 @@ def render_controller(design: Any) -> dict[str, str]:
     Returns
     -------
     dict
-        File name -> file text (byte-identical across runs for one design).
+        File name -> file text (byte-identical across runs for one design; the compiled
+        templates are kept in the design cache, :func:`..cache.template_folder`).
     """
-    return render_params(controller_params(design))
+    return render_params(controller_params(design), cache.template_folder())
 
 
 def write_controller(design: Any, out_dir: str | Path) -> list[Path]:

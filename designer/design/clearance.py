@@ -61,6 +61,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import cache as disk_cache
 from ..config import Config, ConfigError
 from ..config.parameters import constant
 from ..instruments import from_config
@@ -192,15 +193,23 @@ def slope_grid(theta_env: float) -> np.ndarray:
 def _tables(key: tuple[Any, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """The pitch grid, the slope grid, the loss over both (``(N_SLOPE, N_THETA)``) and the
     loss from level flight at the slope bound (cached: a design and its ``design.json``
-    share one computation)."""
+    share one computation; and on disk, :mod:`..cache`, keyed by ``key`` and
+    this module's source)."""
     V_d, fp, q_max, lam_q, theta_env, k_env, u_max, slope, tau, th_max = key
     kw = {"V_d": V_d, "fp": list(fp), "q_max": q_max, "lam_q": lam_q, "theta_env": theta_env,
           "k_env": k_env, "u_max": u_max, "tau": tau}
-    thetas = np.linspace(-th_max, th_max, N_THETA)
-    slopes = slope_grid(theta_env)
-    TH, SL = np.meshgrid(thetas, slopes)
-    loss = pullup_loss(TH.ravel(), slope=SL.ravel(), **kw).reshape(TH.shape)
-    return thetas, slopes, loss, float(pullup_loss(0.0, slope=slope, **kw)[0])
+
+    def compute() -> dict[str, Any]:
+        thetas = np.linspace(-th_max, th_max, N_THETA)
+        slopes = slope_grid(theta_env)
+        TH, SL = np.meshgrid(thetas, slopes)
+        loss = pullup_loss(TH.ravel(), slope=SL.ravel(), **kw).reshape(TH.shape)
+        return {"thetas": thetas, "slopes": slopes, "loss": loss,
+                "loss0": float(pullup_loss(0.0, slope=slope, **kw)[0])}
+
+    r = disk_cache.arrays("clearance", disk_cache.digest(disk_cache.source_text(__file__), key),
+                          ("thetas", "slopes", "loss", "loss0"), compute)
+    return r["thetas"], r["slopes"], r["loss"], float(r["loss0"])
 
 
 def clearance_params(cfg: Config, dt: float) -> dict[str, Any]:

@@ -19,8 +19,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import scipy.linalg
-import scipy.optimize
 
+from .. import cache as disk_cache
 from ..config import Config
 from ..model import Model
 from ..regulator import linear_regulator
@@ -218,6 +218,8 @@ def critical_bandwidth(cl: dict[str, Any], lo: float = 1e-4, hi: float = 1e4) ->
 
     if worst(hi) >= 0.0:
         return float("inf")
+    import scipy.optimize  # 0.3 s to import: only when computed (not on a cached design)
+
     grid = np.geomspace(hi, lo, 161)
     prev = hi
     for lam in grid[1:]:
@@ -227,6 +229,19 @@ def critical_bandwidth(cl: dict[str, Any], lo: float = 1e-4, hi: float = 1e4) ->
             return float(np.exp(root))
         prev = lam
     return float(lo)
+
+
+def _integral_and_critical(A11: np.ndarray, cl: dict[str, Any]) -> tuple[float, float]:
+    """:func:`expm_norm_integral` of ``A11`` and :func:`critical_bandwidth` of ``cl``, the
+    stage's two costly pure computations, through the design cache
+    (:mod:`..cache`: keyed by their inputs, this module's source and the
+    versions of numpy and scipy; the cached figures are the computed ones)."""
+    key = disk_cache.digest(disk_cache.source_text(__file__), scipy.__version__, A11,
+                            cl["A0"], cl["dA_du"], cl["dA_dq"], int(cl["n1"]), int(cl["n2"]))
+    r = disk_cache.arrays("stability", key, ("integral", "critical"),
+                          lambda: {"integral": expm_norm_integral(A11),
+                                   "critical": critical_bandwidth(cl)})
+    return float(r["integral"]), float(r["critical"])
 
 
 def analyse(cfg: Config, model: Model, gains: GainSet, hq: np.ndarray) -> Stability:
@@ -242,9 +257,9 @@ def analyse(cfg: Config, model: Model, gains: GainSet, hq: np.ndarray) -> Stabil
     blk = _blocks(cl, ap.lambda_u, ap.lambda_q)
     n12 = np.linalg.norm(blk["A12"], 2) * np.linalg.norm(blk["A21"], 2)
     A11 = blk["A11"]
-    lam_int = float(n12 * expm_norm_integral(A11))
+    integral, lam_crit = _integral_and_critical(A11, cl)
+    lam_int = float(n12 * integral)
     lam_bound = float(n12 / np.min(np.abs(np.linalg.eigvals(A11))))
-    lam_crit = critical_bandwidth(cl)
     A_full = np.block([[A11, blk["A12"]], [blk["A21"], blk["A22"]]])
     eig_full = np.linalg.eigvals(A_full)
     d = cfg.disturbance
