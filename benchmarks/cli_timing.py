@@ -4,16 +4,24 @@ Run ``python -m benchmarks.cli_timing [--quick]``. Each command is started as a
 fresh process (the console script beside ``sys.executable``, else ``python -m
 bottomfollow``) from a temporary folder, after one warm-up run that fills the
 byte-code and disk caches; the figure is the median wall time of the repeats.
+The byte code goes to a temporary ``PYTHONPYCACHEPREFIX`` (also when
+``PYTHONDONTWRITEBYTECODE`` is set, as an installed package has its byte code),
+and ``BOTTOMFOLLOW_CACHE`` is a temporary folder of the benchmark's own.
 Targets (issue 22, item 3): ``--version`` under 0.5 s (it imports nothing of
 the design), ``design`` (the default configuration, written to a temporary
 folder) under 1.5 s, imports and the design itself included: python-control,
 matplotlib, ``scipy.signal`` and ``scipy.stats`` are imported only by the
-commands that use them.
+commands that use them. ``design`` is timed twice: with the design cache warm
+(:mod:`bottomfollow.designer.cache`, filled by the warm-up run: the clearance
+table, the stability integral and critical bandwidth, the compiled templates;
+the output is the same) and cold (an empty cache folder for each run, the
+first design on a machine or after an upgrade).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import sys
@@ -40,34 +48,51 @@ def _children_cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def wall_times(args: list[str], repeats: int, cwd: Path) -> tuple[list[float], list[float]]:
+def environment(cache: Path, pycache: Path) -> dict[str, str]:
+    """This process's environment with the byte code written to ``pycache`` and the
+    design cache in ``cache``."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(PYTHONPYCACHEPREFIX=str(pycache), BOTTOMFOLLOW_CACHE=str(cache))
+    return env
+
+
+def wall_times(args: list[str], repeats: int, cwd: Path, cold: bool = False
+               ) -> tuple[list[float], list[float]]:
     """Wall and CPU (user + system) times (s) of ``repeats`` runs of the CLI with ``args``,
-    after one warm-up run. On a loaded machine the CPU time is the steadier figure."""
+    after one warm-up run; with ``cold``, each timed run starts with an empty
+    ``BOTTOMFOLLOW_CACHE`` (the byte code stays warm). On a loaded machine the CPU time
+    is the steadier figure."""
     cmd = [*command(), *args]
-    run(cmd, cwd=cwd, timeout=120.0)
+    warm = environment(cwd / "cache", cwd / "pycache")
+    run(cmd, cwd=cwd, timeout=120.0, env=warm)
     walls, cpus = [], []
-    for _ in range(repeats):
+    for i in range(repeats):
+        env = environment(cwd / f"cold-cache-{i}", cwd / "pycache") if cold else warm
         c0, t0 = _children_cpu_s(), time.perf_counter()
-        run(cmd, cwd=cwd, timeout=120.0)
+        run(cmd, cwd=cwd, timeout=120.0, env=env)
         walls.append(time.perf_counter() - t0)
         cpus.append(_children_cpu_s() - c0)
     return walls, cpus
 
 
 def run_section(quick: bool = False) -> Section:
-    """Both start-up figures as one section (``cli``)."""
+    """The start-up figures as one section (``cli``)."""
     sec = Section("cli")
     reps = REPEATS[quick]
     with tempfile.TemporaryDirectory(prefix="bf_cli_") as tmp:
         work = Path(tmp)
-        cases = [("bottomfollow --version", ["--version"], TARGET_VERSION_S),
-                 ("bottomfollow design (default configuration)",
-                  ["design", "--out", str(work / "design")], TARGET_DESIGN_S)]
-        for label, args, target in cases:
-            walls, cpus = wall_times(args, reps, work)
+        design = ["design", "--out", str(work / "design")]
+        cases = [("bottomfollow --version", ["--version"], TARGET_VERSION_S, False),
+                 ("bottomfollow design (default configuration, design cache warm)", design,
+                  TARGET_DESIGN_S, False),
+                 ("bottomfollow design (default configuration, design cache cold)", design,
+                  TARGET_DESIGN_S, True)]
+        for label, args, target, cold in cases:
+            walls, cpus = wall_times(args, reps, work, cold)
             med = statistics.median(walls)
             sec.data[label] = {"walls_s": walls, "cpu_s": cpus, "median_s": med,
-                               "command": command() + args}
+                               "command": command() + args, "design_cache": "cold" if cold
+                               else "warm"}
             sec.add(f"{label}: wall time, fresh process (median of {reps}; min "
                     f"{min(walls):.2f} s, max {max(walls):.2f} s; CPU time median "
                     f"{statistics.median(cpus):.2f} s; load average before {load_average():.1f})",
@@ -76,7 +101,7 @@ def run_section(quick: bool = False) -> Section:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Print the two figures."""
+    """Print the figures."""
     ap = argparse.ArgumentParser(prog="python -m benchmarks.cli_timing", description=__doc__)
     ap.add_argument("--quick", action="store_true", help=f"{REPEATS[True]} repeats, not "
                     f"{REPEATS[False]}")

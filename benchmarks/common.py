@@ -158,13 +158,14 @@ class CommandError(RuntimeError):
     """A benchmark subprocess failed."""
 
 
-def run(cmd: Sequence[str | Path], cwd: Path | None = None, timeout: float = 600.0
-        ) -> subprocess.CompletedProcess[str]:
-    """Run ``cmd``; raise :class:`CommandError` with its output if it fails."""
+def run(cmd: Sequence[str | Path], cwd: Path | None = None, timeout: float = 600.0,
+        env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    """Run ``cmd`` (in ``env``, default this process's environment); raise
+    :class:`CommandError` with its output if it fails."""
     args = [str(c) for c in cmd]
     try:
         proc = subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                              check=False)
+                              check=False, env=env)
     except subprocess.TimeoutExpired as exc:
         raise CommandError(f"timed out after {timeout:g} s: {' '.join(args)}") from exc
     if proc.returncode != 0:
