@@ -204,7 +204,7 @@ def parity_coefficients(values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndar
         C = np.moveaxis(np.tensordot(C, P, axes=([ax + 1], [0])), -1, ax + 1)
     odd = (np.arange(n) >= ne).astype(int)
     grids = np.meshgrid(*([odd] * (d - 1)), indexing="ij")
-    prefix_odd = (sum(g for g in grids) % 2).ravel() if d > 1 else np.zeros(1, dtype=int)
+    prefix_odd = (np.sum(grids, axis=0) % 2).ravel() if d > 1 else np.zeros(1, dtype=int)
     C2 = C.reshape(C.shape[0], -1, n)
     rows = []
     for q, po in enumerate(prefix_odd):
