@@ -39,47 +39,47 @@ def _cached(root: Path) -> dict[str, list[Path]]:
             ("clearance", "stability", "templates")}
 
 
-def test_byte_identical_with_and_without_the_cache(monkeypatch: pytest.MonkeyPatch,
+@pytest.fixture(scope="module")
+def off() -> dict[str, str]:
+    """The files of the default design computed with the cache off."""
+    with pytest.MonkeyPatch.context() as mp:
+        return _design(mp, None)
+
+
+def test_byte_identical_with_and_without_the_cache(off: dict[str, str],
+                                                     monkeypatch: pytest.MonkeyPatch,
                                                      tmp_path: Path) -> None:
-    off = _design(monkeypatch, None)
-    assert not (tmp_path / "design").exists()
+    assert sorted(off) == ["CMakeLists.txt", "bf_controller.c", "bf_controller.h",
+                           "design.json"]
     cold = _design(monkeypatch, tmp_path)
     stored = _cached(tmp_path)
     assert all(stored.values()), stored  # every kind written
-    # warm: the cached computations must not run again
-    def boom(*_: object, **__: object) -> None:
-        raise AssertionError("recomputed although cached")
-
-    monkeypatch.setattr(clearance, "pullup_loss", boom)
-    monkeypatch.setattr(stability, "expm_norm_integral", boom)
-    monkeypatch.setattr(stability, "critical_bandwidth", boom)
-    warm = _design(monkeypatch, tmp_path)
     assert cold == off
-    assert warm == off
-    assert sorted(off) == ["CMakeLists.txt", "bf_controller.c", "bf_controller.h",
-                           "design.json"]
+    # warm: the cached computations must not run again
+    with monkeypatch.context() as mp:
+        def boom(*_: object, **__: object) -> None:
+            raise AssertionError("recomputed although cached")
 
-
-def test_damaged_cache_files_are_misses(monkeypatch: pytest.MonkeyPatch,
-                                        tmp_path: Path) -> None:
-    off = _design(monkeypatch, None)
-    _design(monkeypatch, tmp_path)
+        mp.setattr(clearance, "pullup_loss", boom)
+        mp.setattr(stability, "expm_norm_integral", boom)
+        mp.setattr(stability, "critical_bandwidth", boom)
+        assert _design(mp, tmp_path) == off
+    # damaged (truncated) files are misses, computed and written again, whole
     for files in _cached(tmp_path).values():
         for f in files:
             if f.is_file():
-                f.write_bytes(f.read_bytes()[:7])  # truncated
+                f.write_bytes(f.read_bytes()[:7])
     assert _design(monkeypatch, tmp_path) == off
-    # and the misses were written again, whole
     for kind in ("clearance", "stability"):
         for f in _cached(tmp_path)[kind]:
             with np.load(f, allow_pickle=False) as z:
                 assert z.files
 
 
-def test_unwritable_cache_is_no_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+def test_unwritable_cache_is_no_error(off: dict[str, str], monkeypatch: pytest.MonkeyPatch,
+                                      tmp_path: Path) -> None:
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder\n")
-    off = _design(monkeypatch, None)
     assert _design(monkeypatch, blocker) == off
     assert blocker.read_text() == "not a folder\n"
 
