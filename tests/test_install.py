@@ -5,6 +5,7 @@ about user files, names and usage errors.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import subprocess
@@ -23,8 +24,14 @@ ROOT = Path(__file__).resolve().parents[1]
 def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """``pip install --no-deps --target T .``: the wheel's content, not the repository."""
     target = tmp_path_factory.mktemp("site")
-    proc = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                           "--target", str(target), str(ROOT)], capture_output=True, text=True)
+    # pip builds in the source tree (build/, *.egg-info): one build at a time across the
+    # test workers (pytest-xdist; the folder above basetemp is the workers' common one)
+    lock = tmp_path_factory.getbasetemp().parent / "bottomfollow-pip-install.lock"
+    with lock.open("w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        proc = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                               "--target", str(target), str(ROOT)], capture_output=True,
+                              text=True)
     if proc.returncode != 0:
         pytest.skip(f"pip could not build the wheel here: {proc.stderr.strip()[-300:]}")
     return target
