@@ -7,7 +7,10 @@ them and must not modify them (no in-place writes to ``design.gains.K``,
 
 Long tests carry ``@pytest.mark.slow`` (registered in ``pyproject.toml``):
 ``python3 -m pytest`` runs everything, ``python3 -m pytest -m "not slow"`` is
-the quick suite.
+the quick suite. Both run on every core (pytest-xdist, ``addopts`` in
+``pyproject.toml``): "once per session" is once per worker process, so a test
+writes only below ``tmp_path`` (or a cache that renames its files into place);
+``-n 0`` runs in this one process.
 """
 
 from __future__ import annotations
