@@ -9,6 +9,7 @@ functions), so it holds for every code path, not only the ones the tests run.
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,8 +57,15 @@ def _layer(module: str) -> int:
     return rank
 
 
-def _imports(path: Path, module: str) -> set[str]:
-    tree = ast.parse(path.read_text(encoding="utf-8"))
+@functools.cache
+def _parse(path: Path) -> ast.Module:
+    """The syntax tree of a file (parsed once: the tests here walk the same files)."""
+    return ast.parse(path.read_text(encoding="utf-8"))
+
+
+@functools.cache
+def _imports(path: Path, module: str) -> frozenset[str]:
+    tree = _parse(path)
     out: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -70,7 +78,7 @@ def _imports(path: Path, module: str) -> set[str]:
                 base = ".".join([*pkg, node.module])
             out.add(base)
             out |= {f"{base}.{a.name}" for a in node.names}
-    return {m for m in out if m == "bottomfollow" or m.startswith("bottomfollow.")}
+    return frozenset(m for m in out if m == "bottomfollow" or m.startswith("bottomfollow."))
 
 
 def test_imports_run_downward() -> None:
@@ -146,7 +154,7 @@ def test_imports_inside_the_folders_resolve_in_the_checkout() -> None:
     absolute, dangling = [], []
     for folder in ("designer", "codegen"):
         for path in (ROOT / folder).rglob("*.py"):
-            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            for node in ast.walk(_parse(path)):
                 if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and (
                         node.module.startswith(("bottomfollow.designer", "bottomfollow.codegen"))):
                     absolute.append(f"{path.relative_to(ROOT)}:{node.lineno}")
