@@ -16,7 +16,9 @@ writes only below ``tmp_path`` (or a cache that renames its files into place);
 from __future__ import annotations
 
 import dataclasses
+import os
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +31,15 @@ from bottomfollow.designer.seabed import Seabed, load_csv
 #: A C compiler for the simulation core (it uses ``$CC``, else ``cc``, else ``gcc``).
 HAVE_CC = shutil.which("cc") is not None or shutil.which("gcc") is not None
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Run with ``python3 -P`` (the safe path: no script folder or current folder on
+    ``sys.path``), the test workers get it too: pytest-xdist starts them as
+    ``python -c ...``, which would put the current folder first, and from a checkout's
+    root that finds the checkout's ``bottomfollow/`` before the package under test."""
+    if sys.flags.safe_path:
+        os.environ["PYTHONSAFEPATH"] = "1"
 
 
 def n2_config() -> Config:
