@@ -112,7 +112,10 @@ def test_cli_unreachable_scheduler() -> None:
     assert r.returncode == 1, r.stderr
     assert r.stderr.count("\n") == 1 and address in r.stderr, r.stderr
     assert "Traceback" not in r.stderr and r.stdout == ""
-    assert elapsed < 20.0
+    # it gives up after its connect timeout, not at the test's 60 s guard: the bound
+    # is the timeout plus the interpreter's start and imports under load (10-25 s
+    # on a busy 2-core machine), not a speed target
+    assert elapsed < sim_dask.DASK_TIMEOUT_S + 30.0, elapsed
 
 
 @pytest.mark.parametrize("address", ["", "   ", "127.0.0.1:8786", "localhost", "tcp://",
