@@ -207,7 +207,7 @@ def critical_bandwidth(cl: dict[str, Any], lo: float = 1e-4, hi: float = 1e4) ->
 
     Scans a log grid from ``hi`` down to ``lo`` for the first unstable value,
     then finds the crossing of the largest real part of the eigenvalues
-    through zero by Brent's method in ``log(lambda)``. Returns ``lo`` if the
+    through zero by bisection in ``log(lambda)``. Returns ``lo`` if the
     loop is Hurwitz on the whole range, ``inf`` if it is not at ``hi``.
     """
     n = cl["n1"] + cl["n2"]
@@ -218,17 +218,30 @@ def critical_bandwidth(cl: dict[str, Any], lo: float = 1e-4, hi: float = 1e4) ->
 
     if worst(hi) >= 0.0:
         return float("inf")
-    import scipy.optimize  # 0.3 s to import: only when computed (not on a cached design)
-
     grid = np.geomspace(hi, lo, 161)
     prev = hi
     for lam in grid[1:]:
         if worst(lam) >= 0.0:
-            root = scipy.optimize.brentq(lambda s: worst(float(np.exp(s))), np.log(lam),
-                                         np.log(prev), xtol=1e-14, rtol=1e-13)
-            return float(np.exp(root))
+            return float(np.exp(_bisect_log(worst, float(np.log(lam)), float(np.log(prev)))))
         prev = lam
     return float(lo)
+
+
+def _bisect_log(worst: Any, s_unstable: float, s_stable: float) -> float:
+    """The crossing of ``worst(exp(s))`` through zero between ``s_unstable`` (where it
+    is >= 0) and ``s_stable`` (< 0), by bisection to ``1e-14 + 1e-13 |s|`` in ``s``
+    (the tolerance Brent's method was given; 40-odd eigenvalue calls, and no
+    0.35 s import of scipy.optimize on the design's path)."""
+    a, b = s_unstable, s_stable
+    while abs(b - a) > 1e-14 + 1e-13 * abs(0.5 * (a + b)):
+        m = 0.5 * (a + b)
+        if m in (a, b):  # the interval is two adjacent doubles
+            break
+        if worst(float(np.exp(m))) >= 0.0:
+            a = m
+        else:
+            b = m
+    return 0.5 * (a + b)
 
 
 def _integral_and_critical(A11: np.ndarray, cl: dict[str, Any]) -> tuple[float, float]:
