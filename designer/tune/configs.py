@@ -13,8 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from ..config import Config, ConfigError, GainMode, Sensor, from_dict
-from ..design.seabed_model import ride_over_wavenumber
-from ..seabed.analysis import Candidate, roughness_fit
+from ..design.seabed_model import closed_loop_bandwidth, exo_band_top
+from ..seabed.analysis import Candidate
+from ..seabed.model_fit import seabed_fit
 from ..seabed.relief import Spectrum
 from .options import DEFAULT_SENSOR
 
@@ -104,12 +105,13 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     half as fast), and the ``[seabed]`` model's random-walk intensities by it (the process
     noise of the Kalman observer of ``bf_step_range`` by its square); ``tracker = False``
     states a seabed without a slope process (``seabed.slope_walk = 0``: no slope
-    tracker), else it is the base's. With the survey's ``spectrum`` the roughness of
-    ``[seabed]`` (``roughness_c``, ``roughness_beta``) is its power-law fit above the
-    candidate's ride-over wavenumber
-    (:func:`..design.seabed_model.ride_over_wavenumber`), up to the base's ``roughness_k_hi``
-    (:func:`..seabed.analysis.roughness_fit`); ``mount_deg`` (deg)
-    replaces ``sensor.mount_deg`` (``None``: the base's).
+    tracker), else it is the base's. With the survey's ``spectrum`` every ``[seabed]``
+    key but ``roughness_k_hi`` (the base's) is fitted to it for the candidate's ``N`` and
+    ``T_x`` (:func:`..seabed.model_fit.seabed_fit`: the walks below the fundamental's
+    band, the harmonics' walk and reversion from their bands, the roughness above the
+    candidate's ride-over wavenumber, :func:`..design.seabed_model.ride_over_wavenumber`),
+    before the observer scale and the tracker apply; ``mount_deg`` (deg) replaces
+    ``sensor.mount_deg`` (``None``: the base's).
 
     Raises
     ------
@@ -120,6 +122,12 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     """
     d = base.to_dict()
     n = int(cand.N)
+    if spectrum is not None:  # the whole model from the survey, for this candidate's band
+        # the ride-over wavenumber of the candidate: the vehicle's K is the base's
+        k_lo = max(exo_band_top(n, float(cand.T_x)),
+                   closed_loop_bandwidth(base) / float(base.mission.V_d))
+        fit = seabed_fit(spectrum, n, float(cand.T_x), k_lo, float(base.seabed.roughness_k_hi))
+        d["seabed"].update(fit.keys())
     if observer_scale != 1.0 and base.gains.L2_poles is None:
         raise ConfigError("gains.L2_poles", "the base gives no seabed observer poles to scale "
                           f"(observer scale {observer_scale:g})")
@@ -147,12 +155,7 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     data: dict[str, Any] = {sec: {k: v for k, v in vals.items() if v is not None}
                             for sec, vals in d.items() if isinstance(vals, dict)}
     data["name"] = name
-    cfg = from_dict(data, name=name)
-    if spectrum is not None:
-        fit = roughness_fit(spectrum, ride_over_wavenumber(cfg), float(cfg.seabed.roughness_k_hi))
-        data["seabed"].update(roughness_c=fit.c, roughness_beta=fit.beta)
-        cfg = from_dict(data, name=name)
-    return config_toml(cfg)
+    return config_toml(from_dict(data, name=name))
 
 
 def file_sha256(path: str | os.PathLike[str]) -> str:
