@@ -106,15 +106,21 @@ def test_config_loads_with_the_chosen_design(tuned: Path, survey: Path) -> None:
         "observer_scale", 1.0)
     assert cfg.gains.L2_poles[:3] == tuple(scale * p for p in base.gains.L2_poles)
     assert cfg.safety == base.safety and cfg.vehicle == base.vehicle
-    # the seabed model: the walks scaled with the observer, no slope process for "-exo",
-    # the roughness fitted to the survey's spectrum above the candidate's band
-    exo_only = "-exo" in ch["label"]
-    assert cfg.seabed.slope_walk == (0.0 if exo_only else pytest.approx(
-        scale * base.seabed.slope_walk, rel=1e-12))
-    assert cfg.seabed.mean_walk == pytest.approx(scale * base.seabed.mean_walk, rel=1e-12)
+    # the seabed model: fitted to the survey's spectrum for the candidate's band
+    # (docs/seabed-model.md), the walks then scaled with the observer, no slope process
+    # for "-exo"; the tracker's depth walk is the fitted mean's and harmonics' together
     assert cfg.range_observer == base.range_observer
-    if not ch["label"].startswith("base"):  # base-mM: the base at another mount
-        assert cfg.seabed.roughness_c > 0.0 and cfg.seabed.roughness_c != base.seabed.roughness_c
+    sb = cfg.seabed
+    if ch["label"].startswith("base"):  # base-mM: the base at another mount
+        assert sb == base.seabed
+    else:
+        if "-exo" in ch["label"]:
+            assert sb.slope_walk == 0.0
+        inv_sq = sum(1.0 / (i * i) for i in range(1, cfg.exo.N + 1))
+        assert sb.depth_walk ** 2 == pytest.approx(
+            (sb.mean_walk ** 2 + sb.harmonic_walk ** 2 * inv_sq) / scale ** 2, rel=1e-9)
+        assert sb.roughness_c > 0.0 and sb.roughness_c != base.seabed.roughness_c
+        assert sb.harmonic_walk > 0.0 and sb.harmonic_reversion != base.seabed.harmonic_reversion
     assert cfg.sensor.preset == "imagenex852"  # designed for the instrument it flew with
     # the mount is chosen with the rest (issue 21, item 3), among the ones tried
     assert ch["mount_deg"] in (0.0, 35.0) and abs(ch["mount_deg"]) <= 45.0
