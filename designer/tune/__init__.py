@@ -28,8 +28,8 @@ Rules (each is recorded in ``tune.json``):
   ``c1``, ``c1-x0.5``, ...), each with the base's slope process (``seabed.slope_walk``,
   the slope tracker) and, when the base has one, without it (label suffix ``-exo``: the
   law's slope from the exo-state, which a seabed of sand waves, the harmonics' own,
-  needs; design notes, item 15), each with the ``[seabed]`` roughness fitted to the
-  training cuts' spectrum above its ride-over wavenumber (``docs/seabed-model.md``),
+  needs; design notes, item 15), each with the whole ``[seabed]`` model fitted to the
+  training cuts' spectrum for its N and T_x (``docs/seabed-model.md``),
   each with the echo sounder mounted at every angle of ``mounts_deg``
   (``sensor.mount_deg``, label suffix ``-m20``; the plant flies that mount too: a
   forward beam sees the seabed ahead, design notes, item 17), and, first, the base
