@@ -78,8 +78,9 @@ def test_fit_of_closed_form_spectra() -> None:
     half-width ``r`` comes back with the bias of the stated rule, the share of a
     Lorentzian within its band, ``(2 / pi) atan(Delta / (2 r))``, on ``r`` and on
     ``harmonic_walk`` alike (to 1 %); the rest of the line's tails, which the fitted
-    line lacks, moves the walks by under 10 % and the roughness's exponent by under
-    0.5."""
+    line lacks, moves the walks by under 10 %; a roughness that dominates above the
+    ride-over wavenumber keeps its exponent to 0.2 (the walks' and the line's tails are
+    not subtracted from it)."""
     dk = 1.0e-3
     k = dk * np.arange(1, 12000)
     m, s = 0.03, 0.001
@@ -90,20 +91,19 @@ def test_fit_of_closed_form_spectra() -> None:
     q, r = 0.04, 0.01
     line = q * q / (2 * math.pi) * (1 / ((k - om) ** 2 + r * r) + 1 / ((k + om) ** 2 + r * r))
     k_lo = 0.6
-    rough = np.where(k >= k_lo, 2.0e-4 * k ** -3.0, 0.0)
+    rough = np.where(k >= k_lo, 5.0e-2 * k ** -3.0, 0.0)
     fit = seabed_fit(_spectrum(k, walks + line + rough), 1, T_x, k_lo, 6.0)
     assert fit.mean_walk == pytest.approx(m, rel=0.1)
     assert fit.slope_walk == pytest.approx(s, rel=0.1)
     share = 2.0 / math.pi * math.atan(delta / (2.0 * r))
     assert fit.harmonic_reversion == pytest.approx(share * r, rel=0.01)
     assert fit.harmonic_walk == pytest.approx(share * q, rel=0.01)
-    assert fit.roughness.beta == pytest.approx(3.0, abs=0.5)
-    # nothing but the walks: exact walks, no harmonic, no roughness
+    assert fit.roughness.beta == pytest.approx(3.0, abs=0.2)
+    # nothing but the walks: exact walks, no harmonic
     bare = seabed_fit(_spectrum(k, walks), 1, T_x, k_lo, 6.0)
     assert bare.mean_walk == pytest.approx(m, rel=1e-6)
     assert bare.slope_walk == pytest.approx(s, rel=1e-6)
     assert bare.harmonic_walk == 0.0 and bare.harmonic_reversion == 0.0
-    assert bare.roughness.variance < 1e-3 * fit.roughness.variance
 
 
 def test_fit_without_walk_bins_and_bad_band() -> None:

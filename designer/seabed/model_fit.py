@@ -32,7 +32,9 @@ The fit, band by band:
    with the mean depth and with every harmonic's coefficients (``cos^2 + sin^2 = 1``):
    ``depth_walk^2 = m^2 + harmonic_walk^2 sum_i i^-2``;
 4. the roughness above the ride-over wavenumber: :func:`.analysis.roughness_fit` of the
-   spectrum less the walks' and the lines' (the model's depth spectrum is their sum).
+   spectrum itself. The line and the walks are models of their own bands; their far
+   tails (a line's ``k^-2``) are not claimed: subtracted from a real seabed's steeper
+   spectrum (``k^-3`` to ``k^-4``) they would leave no roughness at all.
 """
 
 from __future__ import annotations
@@ -177,11 +179,9 @@ def seabed_fit(spectrum: Spectrum, N: int, T_x: float, k_lo: float, k_hi: float)
             hw = min(math.sqrt(2.0 * r * p_sum / inv_sq), KEY_MAX)
         else:
             r = hw = 0.0
-    rough = dataclasses.replace(
-        spectrum, psd_depth=psd - walk_psd(k, mw, sw) - harmonic_psd(k, hw, r, n, T_x))
     return SeabedFit(mean_walk=mw, harmonic_walk=hw, harmonic_reversion=r, slope_walk=sw,
                      depth_walk=math.sqrt(mw * mw + hw * hw * inv_sq),
-                     roughness=roughness_fit(rough, k_lo, k_hi),
+                     roughness=roughness_fit(spectrum, k_lo, k_hi),
                      band_variance=p_sum, walk_bins=nbins)
 
 __all__ = ["FIRST_WALK_BIN", "FIT_PASSES", "KEY_MAX", "WALK_PASSES", "SeabedFit", "fit_walks",
