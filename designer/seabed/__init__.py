@@ -9,6 +9,7 @@ Modules, from the bottom up:
 * :mod:`.readers`, :mod:`.survey` -- survey files (BAG, GeoTIFF, XYZ) into grids;
 * :mod:`.relief`, :mod:`.analysis` -- spectra and slopes of cuts; the followable band and
   the exo-system's candidates;
+* :mod:`.model_fit` -- the whole ``[seabed]`` model fitted to a spectrum (``tune``);
 * :mod:`.families` -- synthetic families (sand waves, boulders, ramps, steps, ...);
 * :mod:`.spec` -- the ``--seabed SEABED`` specifications of the command line;
 * :mod:`.fourier` -- least-squares Fourier series of a window (the paper's Fig. 3).
