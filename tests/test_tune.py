@@ -151,8 +151,10 @@ def test_tune_json_keys(tuned: Path) -> None:
     seeds = [c["seed"] for c in j["cuts"]["train"] + j["cuts"]["test"]]
     assert len(set(seeds)) == 6  # every cut its own noise seed
     labels = [c["label"] for c in j["candidates"]]
+    # sand waves on a plane have no slope process: the fitted model has none, and the
+    # candidates with and without the tracker are one design, flown once as "-exo"
     assert sorted(labels) == sorted(["base", "base-m35"] + [
-        f"c1{x}{e}-m{m}" for x in ("", "-x0.5") for e in ("", "-exo") for m in (0, 35)])
+        f"c1{x}-exo-m{m}" for x in ("", "-x0.5") for m in (0, 35)])
     assert labels[0] == j["chosen"]["label"]
     for c in j["candidates"]:  # -exo: the same candidate without the slope tracker
         if c["label"].startswith("c"):
@@ -222,7 +224,8 @@ def test_refuses_a_user_folder_before_any_work(survey: Path, tmp_path: Path,
 
 # --- safety (issue 23, item 3) ---------------------------------------------------------
 
-#: Fewer candidates than FAST: the base and c1 with and without the tracker, one mount.
+#: Fewer candidates than FAST: the base and c1, one mount (one design: the sand waves have
+#: no slope process, so with and without the tracker are the same).
 SMALL = [*FAST[:-4], "--observer-scales", "1", "--mounts", "0"]
 
 

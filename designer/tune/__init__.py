@@ -29,7 +29,8 @@ Rules (each is recorded in ``tune.json``):
   the slope tracker) and, when the base has one, without it (label suffix ``-exo``: the
   law's slope from the exo-state, which a seabed of sand waves, the harmonics' own,
   needs; design notes, item 15), each with the whole ``[seabed]`` model fitted to the
-  training cuts' spectrum for its N and T_x (``docs/seabed-model.md``),
+  training cuts' spectrum for its N and T_x (``docs/seabed-model.md``; when the fit has
+  no slope process the two are one design, flown once as ``-exo``),
   each with the echo sounder mounted at every angle of ``mounts_deg``
   (``sensor.mount_deg``, label suffix ``-m20``; the plant flies that mount too: a
   forward beam sees the seabed ahead, design notes, item 17), and, first, the base

@@ -173,6 +173,7 @@ def plan_tune(survey: str | os.PathLike[str], base: Config, o: TuneOptions, say:
         for scale in o.observer_scales:
             group: list[int] = []
             for m in o.mounts_deg:
+                made: list[_Entry] = []
                 for trk in trackers:
                     info = {"rank": k, "anchor": c.anchor, "coverage": c.coverage,
                             "score": c.score, "box_slope_deg": c.box_slope_deg,
@@ -188,10 +189,16 @@ def plan_tune(survey: str | os.PathLike[str], base: Config, o: TuneOptions, say:
                     label = (f"c{k}" if scale == 1.0 else f"c{k}-x{scale:g}") \
                         + ("-exo" if trk is False and len(trackers) > 1 else "") \
                         + (f"-m{m:g}" if len(o.mounts_deg) > 1 else "")
-                    if err is None:
+                    made.append(_Entry(label, c.N, c.T_x, c.amplitude, c.half_width,
+                                       float(m), info, text, err))
+                if len(made) == 2 and made[0].error is None and made[0].text == made[1].text:
+                    # the survey's fit has no slope process: with and without the tracker
+                    # are one design; it is flown once, as the one without ("-exo")
+                    made = made[1:]
+                for e in made:
+                    if e.error is None:
                         group.append(len(entries))
-                    entries.append(_Entry(label, c.N, c.T_x, c.amplitude, c.half_width,
-                                          float(m), info, text, err))
+                    entries.append(e)
             if group:
                 groups.append(group)
     # the largest tables first, so that the worker processes finish together
