@@ -1,11 +1,6 @@
-"""Controller parameters and the Python reference of the generated C controller.
-
-:func:`controller_params` turns a :class:`designer.design.Design` into plain
-data (numbers, nested lists, strings): everything the discrete-time
-controller needs. It is the single source of truth shared by
-:class:`ReferenceController` (this module) and the C templates
-(:mod:`codegen.render`); the SHA-256 of its canonical JSON
-(:func:`params_digest`) names the design in every generated file.
+"""The Python reference of the generated C controller (:class:`ReferenceController`) on
+:func:`.params.controller_params`'s plain data, the one source it shares with the C
+templates (:mod:`codegen.render`).
 
 :class:`ReferenceController` runs, step for step and in the same order of
 floating-point operations, what ``bf_step`` of ``bf_controller.c`` runs, so
@@ -45,12 +40,9 @@ Signals: ``depth`` (m, positive down), ``altitude`` (m above the seabed),
    subtracts two large depths (it matters in single precision).
 5. Any state non-finite or beyond ``state_max``: re-initialise from the last
    valid depth and the held seabed depth (``bf_init``), flag ``REINIT``.
-6. Depth-like states (``eta_z``, ``xi_0``, held ``z_s``) are stored relative
-   to a reference depth ``z_ref`` (set by ``init``); when the estimated depth
-   is more than ``recenter_m`` from it, ``z_ref`` moves to it. Bookkeeping
-   only: in double it changes nothing beyond rounding, in single precision it
-   keeps the rounding of the observers at the scale of metres, not of the
-   depth.
+6. Depth-like states (``eta_z``, ``xi_0``, held ``z_s``) are stored relative to
+   ``z_ref`` (set by ``init``, moved to the estimated depth when that is more than
+   ``recenter_m`` away): in float it keeps the observers' rounding at metres.
 7. Law: ``pi_z = F eta2``; ``(pi_w, pi_theta, alpha_q) = table(eta2[1:])``;
    ``q_r = alpha_q + K (eta1 - [pi_z, pi_w, pi_theta])`` (eq. 11c);
    ``u_r = (V_d - eta_w sin eta_theta) / cos eta_theta`` (eq. 13).
@@ -80,7 +72,8 @@ The echo-sounder path (``bf_init_range`` / ``bf_step_range``, :meth:`init_range`
 :meth:`step_range`; design notes, item 15) shares steps 1, 2 and 5 to 8 and replaces
 3 and 4: the depth and the pitch used (the AHRS's, else ``eta_theta``) enter a
 history of ``hist`` periods; the exo-state and its covariance are predicted by
-``Phi = exp(S dt)``; a valid range (finite, ``0 < r < range_max``) is dated back by
+``Phi``, ``exp(S dt)`` damped by the seabed model's reversion (docs/seabed-model.md);
+a valid range (finite, ``0 < r < range_max``) is dated back by
 its latency, placed at ``d`` ahead and depth ``z_p + r cos(phi)``
 (:mod:`bottomfollow.designer.design.range_observer`), gated at
 ``max(gate_m, gate_sigmas sqrt(s))`` and used in a Kalman update whose correction
