@@ -102,12 +102,15 @@ def closed_loop_bandwidth(cfg: Config) -> float:
     return float(np.min(np.abs(eig)))
 
 
-def ride_over_wavenumber(cfg: Config) -> float:
+def ride_over_wavenumber(cfg: Config, N: int | None = None, T_x: float | None = None
+                         ) -> float:
     """``k_lo`` (rad/m): the bottom of the relief the regulator rides over, the larger of
     the exo-system's band top :func:`exo_band_top` and the wavenumber of the vehicle's
     closed-loop bandwidth at ``V_d``, ``omega_cl / V_d`` (relief the closed loop cannot
-    follow, whatever the estimate)."""
-    return max(exo_band_top(cfg.exo.N, cfg.exo.T_x),
+    follow, whatever the estimate). ``N`` and ``T_x`` replace ``cfg.exo``'s (a tune
+    candidate's exo-system on the base's vehicle and ``K``)."""
+    return max(exo_band_top(cfg.exo.N if N is None else N,
+                            cfg.exo.T_x if T_x is None else T_x),
                closed_loop_bandwidth(cfg) / float(cfg.mission.V_d))
 
 

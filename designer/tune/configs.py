@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config import Config, ConfigError, GainMode, Sensor, from_dict
-from ..design.seabed_model import closed_loop_bandwidth, exo_band_top
+from ..design.seabed_model import ride_over_wavenumber
 from ..seabed.analysis import Candidate
 from ..seabed.model_fit import seabed_fit
 from ..seabed.relief import Spectrum
@@ -124,8 +124,7 @@ def candidate_toml(base: Config, cand: Candidate, name: str, *,
     n = int(cand.N)
     if spectrum is not None:  # the whole model from the survey, for this candidate's band
         # the ride-over wavenumber of the candidate: the vehicle's K is the base's
-        k_lo = max(exo_band_top(n, float(cand.T_x)),
-                   closed_loop_bandwidth(base) / float(base.mission.V_d))
+        k_lo = ride_over_wavenumber(base, N=n, T_x=float(cand.T_x))
         fit = seabed_fit(spectrum, n, float(cand.T_x), k_lo, float(base.seabed.roughness_k_hi))
         d["seabed"].update(fit.keys())
     if observer_scale != 1.0 and base.gains.L2_poles is None:
