@@ -14,6 +14,7 @@ from ..config import CollocationMethod
 from ..config.parameters import c_comments, constant
 from ..design.clearance import THETA_EST_MAX_DEG, clearance_params
 from ..design.range_observer import range_params
+from ..design.roots import bisect
 from ..model import fp_parameters
 from ..regulator import parity_coefficients
 from .flags import FLAG_DOCS, FLAGS
@@ -97,18 +98,10 @@ def chi2_even_quantile(p: float, n: int) -> float:
             acc = acc + term
         return 1.0 - math.exp(-y) * acc
 
-    lo, hi = 0.0, 1.0
+    hi = 1.0
     while cdf(hi) < p:
         hi = 2.0 * hi
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if mid in (lo, hi):
-            break
-        if cdf(mid) < p:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+    return bisect(lambda x: cdf(x) >= p, hi, 0.0)
 
 
 def capture_params(cfg: Any, N: int, dt: float) -> dict[str, float]:

@@ -25,6 +25,7 @@ from ..config import Config
 from ..model import Model
 from ..regulator import linear_regulator
 from .gains import GainSet
+from .roots import bisect
 
 
 @dataclass(frozen=True)
@@ -222,26 +223,12 @@ def critical_bandwidth(cl: dict[str, Any], lo: float = 1e-4, hi: float = 1e4) ->
     prev = hi
     for lam in grid[1:]:
         if worst(lam) >= 0.0:
-            return float(np.exp(_bisect_log(worst, float(np.log(lam)), float(np.log(prev)))))
+            # Brent's tolerance in log(lambda), by bisection (roots.bisect)
+            s0 = bisect(lambda s: worst(float(np.exp(s))) >= 0.0, float(np.log(lam)),
+                        float(np.log(prev)), atol=1e-14, rtol=1e-13)
+            return float(np.exp(s0))
         prev = lam
     return float(lo)
-
-
-def _bisect_log(worst: Any, s_unstable: float, s_stable: float) -> float:
-    """The crossing of ``worst(exp(s))`` through zero between ``s_unstable`` (where it
-    is >= 0) and ``s_stable`` (< 0), by bisection to ``1e-14 + 1e-13 |s|`` in ``s``
-    (the tolerance Brent's method was given; 40-odd eigenvalue calls, and no
-    0.35 s import of scipy.optimize on the design's path)."""
-    a, b = s_unstable, s_stable
-    while abs(b - a) > 1e-14 + 1e-13 * abs(0.5 * (a + b)):
-        m = 0.5 * (a + b)
-        if m in (a, b):  # the interval is two adjacent doubles
-            break
-        if worst(float(np.exp(m))) >= 0.0:
-            a = m
-        else:
-            b = m
-    return 0.5 * (a + b)
 
 
 def _integral_and_critical(A11: np.ndarray, cl: dict[str, Any]) -> tuple[float, float]:
