@@ -158,11 +158,11 @@ def _failure(exc: Exception) -> tuple[int, str] | None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
-    if list(sys.argv[1:] if argv is None else argv) == ["--version"]:
+    words = list(sys.argv[1:] if argv is None else argv)
+    if words == ["--version"]:
         # what the parser's --version prints, without importing the subcommands
         print(f"bottomfollow {__version__}")
         return EXIT_OK
-    words = list(sys.argv[1:] if argv is None else argv)
     try:
         args = build_parser("design" if words[:1] == ["design"] else None).parse_args(words)
         return int(args.func(args))
