@@ -449,6 +449,7 @@ def _c_literal(value: float, literal: str) -> str:
 
 def _c_expr(s: Statement, math_prefix: str, literal: str) -> str:
     a = [f"w{i}" for i in s.args]
+    zero, one = f"{literal}(0.0)", f"{literal}(1.0)"
     if s.op == "assign":
         return a[0]
     if s.op in _C_INFIX:
@@ -456,17 +457,15 @@ def _c_expr(s: Statement, math_prefix: str, literal: str) -> str:
     if s.op == "neg":
         return f"-{a[0]}"
     if s.op == "inv":
-        return f"{literal}(1.0) / {a[0]}"
+        return f"{one} / {a[0]}"
     if s.op == "sq":
         return f"{a[0]} * {a[0]}"
     if s.op == "twice":
         return f"{a[0]} + {a[0]}"
     if s.op == "sign":
-        zero, one = f"{literal}(0.0)", f"{literal}(1.0)"
         return f"({a[0]} < {zero} ? -{one} : ({a[0]} > {zero} ? {one} : {a[0]}))"
     if s.op in _MATH_CALLS:
         return f"{math_prefix}{_MATH_CALLS[s.op]}({', '.join(a)})"
-    zero, one = f"{literal}(0.0)", f"{literal}(1.0)"
     if s.op in _COMPARE:
         return f"({a[0]} {_COMPARE[s.op]} {a[1]} ? {one} : {zero})"
     if s.op == "not":
