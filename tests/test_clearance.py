@@ -10,6 +10,7 @@ silent on a level seabed at ``h_d``, and C equal to Python bit for bit while it 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from pathlib import Path
 
@@ -78,6 +79,8 @@ def test_defaults_follow_their_rules() -> None:
     ("slope_max = 0.0", "safety.slope_max"),
     ("slope_max = 1.0", "safety.slope_max"),         # = tan(45 deg)
     ("slope_max = 0.9", "safety.slope_max"),         # beyond what a pull-up outruns
+    ("slope_max = \"steep\"", "safety.slope_max"),
+    ("clearance_m = true", "safety.clearance_m"),
     ("latency_margin_s = -0.5", "safety.latency_margin_s"),
 ])
 def test_bad_clearance_config_is_exit_2(line: str, field: str, tmp_path: Path,
@@ -90,6 +93,16 @@ def test_bad_clearance_config_is_exit_2(line: str, field: str, tmp_path: Path,
     assert field in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_stated_clearance_and_slope_reach_the_design(tmp_path: Path) -> None:
+    """``[safety] clearance_m`` and ``slope_max`` set in a file are read as numbers
+    (their default is None: derived) and reach design.json."""
+    cfg = tmp_path / "set.toml"
+    cfg.write_text("[safety]\nclearance_m = 1.5\nslope_max = 0.3\n")
+    assert main(["design", str(cfg), "--out", str(tmp_path / "o")]) == 0
+    cl = json.loads((tmp_path / "o" / "design.json").read_text())["safety"]["clearance"]
+    assert cl["clearance_m"] == 1.5 and cl["slope_max"] == 0.3
 
 
 def test_design_json_states_the_guarantee(default_design: Design) -> None:

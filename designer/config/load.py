@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import typing
 from enum import Enum
 from importlib import resources
 from pathlib import Path
@@ -106,7 +107,17 @@ def _matrix(name: str, value: Any, rows: int, cols: int) -> tuple[tuple[float, .
     return tuple(_vector(f"{name}[{i}]", row, cols) for i, row in enumerate(value))
 
 
-def _convert(section: str, key: str, value: Any, default: Any) -> Any:
+def _optional(cls: type, key: str) -> type | None:
+    """The value type of a key whose default is ``None`` (``float | None`` gives
+    ``float``), from the section's type hints; None when the key has no such type."""
+    args = [a for a in typing.get_args(typing.get_type_hints(cls).get(key)) if a is not type(None)]
+    return args[0] if len(args) == 1 and isinstance(args[0], type) else None
+
+
+def _convert(section: str, key: str, value: Any, default: Any,
+             optional: type | None = None) -> Any:
+    """``value`` of ``[section] key`` as the type of its default, or as ``optional``
+    (:func:`_optional`) when the default is ``None``."""
     name = f"{section}.{key}"
     if isinstance(default, Enum) or key == "method":
         enum_type = CollocationMethod if key == "method" else type(default)
@@ -125,9 +136,9 @@ def _convert(section: str, key: str, value: Any, default: Any) -> Any:
         if not isinstance(value, bool):
             raise ConfigError(name, "expected true or false")
         return value
-    if isinstance(default, int) or key in ("n_points",):
+    if isinstance(default, int) or (default is None and optional is int):
         return _integer(name, value)
-    if isinstance(default, float) or key in ("half_width", "depth_error_max"):
+    if isinstance(default, float) or (default is None and optional is float):
         return _number(name, value)
     if isinstance(default, str):
         if not isinstance(value, str):
@@ -169,7 +180,9 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
             if key not in fields:
                 known = ", ".join(sorted(fields))
                 raise ConfigError(f"{sec}.{key}", f"unknown key; known keys: {known}")
-            kwargs[key] = _convert(sec, key, v, getattr(defaults, key))
+            default = getattr(defaults, key)
+            kwargs[key] = _convert(sec, key, v, default,
+                                   _optional(cls, key) if default is None else None)
         sections[sec] = kwargs
     gains_kw = sections.get("gains", {})
     exo = Exo(**sections.get("exo", {}))

@@ -380,6 +380,10 @@ PARAMETERS: tuple[Parameter, ...] = (
     _k("LOBE_REACH_SIGMAS", 3.0, "-", "> 0", "a side lobe may answer within "
        "sidelobe_incidence_deg plus this many std of the direction noise",
        "BF_LOBE_REACH"),
+    _k("CLEARANCE_RISE_FRACTION", 0.8, "-", "(0, 1)", "the clearance layer covers rises up to "
+       "tan(this x theta_env), theta_env = limits.theta_max_deg - safety.pitch_margin_deg: a "
+       "pull-up at the envelope outruns them with a fifth of the pitch range to spare; "
+       "safety.slope_max must lie below", ""),
     _k("CAPTURE_CONFIDENCE", 0.95, "-", "(0, 1)", "capture governor (docs/capture.md): a "
        "harmonic estimate that is noise alone passes at most half the table's feed-forward "
        "in this fraction of the periods (BF_CAPTURE_K2 = chi2 quantile(2N) / 2N)",

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from .parameters import constant
 from .schema import SENSOR_NO_RETURN, CollocationMethod, Config, ConfigError, GainMode
 
 
@@ -193,6 +194,13 @@ def validate(cfg: Config) -> None:
     if sf.slope_max is not None and not 0.0 < sf.slope_max < tan_max:
         raise ConfigError("safety.slope_max", f"must be in (0, tan(limits.theta_max_deg) = "
                           f"{tan_max:.4g}), got {sf.slope_max:g}")
+    rise = constant("CLEARANCE_RISE_FRACTION")
+    hi = math.tan(rise * math.radians(lim.theta_max_deg - sf.pitch_margin_deg))
+    if sf.slope_max is not None and sf.slope_max >= hi:
+        raise ConfigError("safety.slope_max", f"must be below tan({rise:g} theta_env) = "
+                          f"{hi:.4g}, theta_env = limits.theta_max_deg - "
+                          f"safety.pitch_margin_deg (the steepest rise a pull-up at the "
+                          f"envelope outruns with margin), got {sf.slope_max:g}")
     if not 0.0 <= sf.latency_margin_s <= 5.0:
         raise ConfigError("safety.latency_margin_s",
                           f"must be in [0, 5] s, got {sf.latency_margin_s:g}")

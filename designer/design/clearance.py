@@ -76,7 +76,7 @@ N_THETA = 33
 #: theta_env)]``): the steepest rise covered leaves a fifth of the envelope's pitch to
 #: outrun it (beyond, the table's last row is used: not covered).
 N_SLOPE = 17
-RISE_HI = 0.8
+RISE_HI = constant("CLEARANCE_RISE_FRACTION")
 #: Integration step (s) and horizon (s) of the pull-up.
 DT_PULLUP = 1.0e-2
 HORIZON_S = 120.0
@@ -216,11 +216,8 @@ def clearance_params(cfg: Config, dt: float) -> dict[str, Any]:
     """The clearance layer's compiled-in constants and the guarantee's figures, the loss
     table over the pitch estimate's range (``THETA_EST_MAX_DEG``, at least ``theta_max``).
 
-    Raises
-    ------
-    ConfigError
-        ``safety.slope_max`` when a pull-up does not outrun it (beyond the climb
-        capability of the envelope).
+    ``safety.slope_max`` below ``tan(RISE_HI theta_env)`` is checked by the
+    configuration's validation.
     """
     sf = cfg.safety
     h_d = float(cfg.mission.h_d)
@@ -234,10 +231,6 @@ def clearance_params(cfg: Config, dt: float) -> dict[str, Any]:
     key = (V_d, tuple(fp_parameters(cfg)), float(lim.q_max), float(cfg.autopilot.lambda_q),
            theta_env, float(sf.k_env), float(lim.u_max), slope, tau, float(theta_est_max))
     hi = math.tan(RISE_HI * theta_env)
-    if slope >= hi:
-        raise ConfigError("safety.slope_max", f"must be below tan({RISE_HI:g} theta_env) = "
-                          f"{hi:.4g} (the steepest rise a pull-up at the envelope outruns with "
-                          f"margin), got {slope:g}")
     thetas, slopes, loss, loss0 = _tables(key)
     if not np.all(np.isfinite(loss)):  # pragma: no cover - RISE_HI keeps the climb ahead
         raise ConfigError("limits.theta_max_deg", "a pull-up at the pitch envelope does not "
