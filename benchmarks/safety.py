@@ -96,8 +96,15 @@ from bottomfollow.designer.sim import make_controller as make_setup
 from bottomfollow.designer.sim.campaign import campaign_worker
 from bottomfollow.designer.sim.dask import _core_sha, _run_dask
 
-#: The configuration every run flies (the shipped real-seabed design).
+#: The configuration the runs fly (the shipped real-seabed design) ...
 CONFIG = "real_seabed"
+#: ... except on the families whose slopes are beyond its climb capability (issue 19
+#: draws slopes "up to the design's climb capability"): the paper's sinusoid rises at
+#: 45 deg, real_seabed's pitch envelope (45 deg) would need no lag at all to follow
+#: it and its clearance layer covers rises up to tan(0.8 theta_env) = 34 deg; the
+#: paper flies it with its own design (60-deg envelope, the sinusoid's harmonic, and
+#: ``simulate`` warns when another design flies it), and so does the campaign.
+FAMILY_CONFIGS = {"sinusoid_flat_start": "paper_sinusoid"}
 #: The real echo sounders (``ideal`` is the paper's idealised altimeter).
 PRESETS = ("imagenex852", "ping2", "psa916")
 #: The shipped grids cut at random (``--seabed GRID.npz:X0,Y0:X1,Y1``).
@@ -187,6 +194,7 @@ class Draw:
     pitch0_deg: float
     t_final: float
     seed: int
+    config: str = CONFIG
 
     @property
     def true_latency_s(self) -> float:
@@ -197,7 +205,7 @@ class Draw:
 
     def argv(self, controller: str = "regulator") -> list[str]:
         """The arguments of ``bottomfollow simulate`` that fly this draw."""
-        a = [CONFIG, "--seabed", self.seabed, "--sensor", self.sensor,
+        a = [self.config, "--seabed", self.seabed, "--sensor", self.sensor,
              "--controller", controller, "--t-final", _num(self.t_final),
              "--seed", str(self.seed), "--altitude0", _num(self.altitude0),
              "--pitch0", _num(self.pitch0_deg), "--ping-rate", _num(self.ping_rate_hz),
@@ -297,7 +305,8 @@ def draw_campaign(per_family: int, seed: int,
             h0 = round(h0, 2)
             t_final = 10.0 * round((RUN_BASE_S + RUN_PER_M_S * h0) / 10.0)
             draws.append(Draw(len(draws), family, spec, sensor, ahrs, latency, error, rate,
-                              dropouts, burst, outliers, current, h0, pitch0, t_final, run_seed))
+                              dropouts, burst, outliers, current, h0, pitch0, t_final, run_seed,
+                              FAMILY_CONFIGS.get(family, CONFIG)))
     return draws
 
 
@@ -390,29 +399,33 @@ class Prepared:
 def prepare(draws: list[Draw]) -> Prepared:
     """Each draw's inputs through ``simulate``'s parser, for the regulator and ``simple``.
 
-    Runs are grouped by the sensor section of their configuration (one regulator
-    build per group) and ``"simple"`` (one core).
+    Runs are grouped by their configuration's name and sensor section (one regulator
+    build per group) and by ``("simple", name)`` (one core). ``bounds`` are those of
+    :data:`CONFIG` (the verdict's clearance; each run is judged on its own design's,
+    :func:`judge`).
     """
     groups: dict[Any, list[Any]] = {}
     configs: dict[Any, Config] = {}
     seabeds: list[Seabed] = []
-    simple_params: np.ndarray | None = None
+    simple_params: dict[str, np.ndarray] = {}
     bounds: Bounds | None = None
     read: dict[Any, Config] = {}
     for d in draws:
         cfg, sb, opts, _ = simulate_inputs(d.argv("regulator"), read)
-        if bounds is None:
+        if bounds is None and d.config == CONFIG:
             bounds = guarantee_bounds(cfg)
-        key = cfg.sensor
+        key = (d.config, cfg.sensor)
         configs.setdefault(key, cfg)
         groups.setdefault(key, []).append((2 * d.index, cfg, sb, "regulator", opts,
                                            np.zeros(0)))
-        if simple_params is None:
-            simple_params = make_setup("simple", cfg, None, need_c=True).params
-        groups.setdefault("simple", []).append((2 * d.index + 1, cfg, sb, "simple", opts,
-                                                simple_params))
+        if d.config not in simple_params:
+            simple_params[d.config] = make_setup("simple", cfg, None, need_c=True).params
+        groups.setdefault(("simple", d.config), []).append(
+            (2 * d.index + 1, cfg, sb, "simple", opts, simple_params[d.config]))
         seabeds.append(sb)
-    assert bounds is not None, "a campaign has runs"
+    if bounds is None:
+        bounds = guarantee_bounds(simulate_inputs(
+            [CONFIG, "--seabed", "family:flat"], read)[0])
     return Prepared(draws, bounds, groups, configs, seabeds)
 
 
@@ -425,14 +438,19 @@ def _design_sources(cfg: Config, compile_core: bool) -> dict[str, str]:
     return out
 
 
-def _tasks(prep: Prepared, sources: dict[Any, dict[str, str] | None], chunk: int,
-           clearance_m: float) -> list[tuple[Any, ...]]:
+def _tasks(prep: Prepared, sources: dict[Any, dict[str, str] | None],
+           chunk: int) -> list[tuple[Any, ...]]:
+    """The runs in chunks, each group with its own design's ``clearance_m``."""
     sha = _core_sha()
     tasks = []
+    clearance: dict[str, float] = {}
     for key, items in prep.groups.items():
-        tol = 0.5 * items[0][1].mission.h_d
+        cfg = items[0][1]
+        tol = 0.5 * cfg.mission.h_d
+        if cfg.name not in clearance:
+            clearance[cfg.name] = guarantee_bounds(cfg).clearance_m
         for a in range(0, len(items), chunk):
-            tasks.append((sources[key], sha, items[a:a + chunk], tol, clearance_m))
+            tasks.append((sources[key], sha, items[a:a + chunk], tol, clearance[cfg.name]))
     return tasks
 
 
@@ -442,14 +460,15 @@ def run_campaign(prep: Prepared, workers: int, dask: str | None,
     draw ``i`` with the regulator, ``2 i + 1`` with simple), the worker count and the
     design time (s)."""
     t0 = time.perf_counter()
-    keys = [k for k in prep.groups if k != "simple"]
-    sources: dict[Any, dict[str, str] | None] = {"simple": None}
+    keys = [k for k in prep.groups if k[0] != "simple"]
+    sources: dict[Any, dict[str, str] | None] = {k: None for k in prep.groups
+                                                 if k[0] == "simple"}
     runs = sum(len(v) for v in prep.groups.values())
     if dask is not None:
         for k in keys:
             sources[k] = _design_sources(prep.configs[k], False)
         t_design = time.perf_counter() - t0
-        remote, n = _run_dask(dask, lambda nw: _tasks(prep, sources, 4, prep.bounds.clearance_m),
+        remote, n = _run_dask(dask, lambda nw: _tasks(prep, sources, 4),
                               runs, tick, worker=campaign_worker)
         return remote, n, t_design
     results: dict[int, dict[str, Any]] = {}
@@ -459,7 +478,7 @@ def run_campaign(prep: Prepared, workers: int, dask: str | None,
         for done in cf.as_completed(futs):
             sources[futs[done]] = done.result()
         t_design = time.perf_counter() - t0
-        tasks = _tasks(prep, sources, 8, prep.bounds.clearance_m)
+        tasks = _tasks(prep, sources, 8)
         for fut in cf.as_completed([ex.submit(campaign_worker, t) for t in tasks]):
             got = fut.result()
             for i, m in got:
@@ -494,7 +513,7 @@ def summarise(prep: Prepared, results: dict[int, dict[str, Any]]) -> dict[str, A
                         "true_latency_s": d.true_latency_s,
                         "command": d.command("regulator")})
     judge(records, prep.seabeds)
-    return summarise_records(records, prep.bounds)
+    return summarise_records(records)
 
 
 def judge(records: list[dict[str, Any]], seabeds: list[Seabed] | None = None) -> None:
@@ -502,14 +521,15 @@ def judge(records: list[dict[str, Any]], seabeds: list[Seabed] | None = None) ->
     depends on the instrument) and :func:`bound_excess` over the stretch it flew, in
     place; ``seabeds``: the draws' seabeds when at hand (else resolved again)."""
     read: dict[Any, Config] = {}
-    by_sensor: dict[Any, Bounds] = {}
+    by_design: dict[Any, Bounds] = {}
     for i, r in enumerate(records):
         cfg, sb, _, _ = simulate_inputs(Draw(**r["draw"]).argv(), read)
         if seabeds is not None:
             sb = seabeds[i]
-        if cfg.sensor not in by_sensor:
-            by_sensor[cfg.sensor] = guarantee_bounds(cfg)
-        b = by_sensor[cfg.sensor]
+        key = (cfg.name, cfg.sensor)
+        if key not in by_design:
+            by_design[key] = guarantee_bounds(cfg)
+        b = by_design[key]
         excess = bound_excess(sb, float(r["regulator"]["x_final"]), b)
         r.update({"bounds": dataclasses.asdict(b), "bound_excess_m": excess,
                   "within_bounds": excess <= 0.0})
@@ -520,9 +540,9 @@ def _clean(record: dict[str, Any]) -> bool:
     return record["draw"]["dropouts"] == 0.0 and record["draw"]["burst_s"] == 0.0
 
 
-def summarise_records(records: list[dict[str, Any]], b: Bounds) -> dict[str, Any]:
+def summarise_records(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Per-family figures, the worst runs and the totals of the verdict, from the runs'
-    records (``--readme`` recomputes them from ``safety.json``).
+    records (judged by :func:`judge`; ``--readme`` recomputes them from ``safety.json``).
 
     Item 5 is checked on every draw and, apart, on the draws without lost echoes:
     ``simple`` takes the Imagenex 852's no-return value (its maximum range) for a
@@ -540,7 +560,7 @@ def summarise_records(records: list[dict[str, Any]], b: Bounds) -> dict[str, Any
         simple_clean = min((r["simple"]["altitude_min"] for r in clean), default=None)
         within = [r for r in rs if r["within_bounds"]]
         below = [r for r in within if r["regulator"]["clearance"] is None
-                 or r["regulator"]["clearance"] < b.clearance_m]
+                 or r["regulator"]["clearance"] < r["bounds"]["clearance_m"]]
         families[fam] = {
             "runs": len(rs),
             "contacts": sum(bool(r["regulator"]["contact"]) for r in rs),
@@ -622,7 +642,8 @@ def markdown(payload: dict[str, Any]) -> str:
     b = payload["bounds"]
     lines = [
         f"Safety campaign: {s['totals']['runs']} draws, each flown by the regulator "
-        f"(`bf_step_range`, C) and by `simple`; configuration `{CONFIG}`, seed "
+        f"(`bf_step_range`, C) and by `simple`; configuration `{CONFIG}`"
+        + "".join(f" (`{c}` on {f})" for f, c in FAMILY_CONFIGS.items()) + ", seed "
         f"{payload['seed']}{' (--quick)' if payload['quick'] else ''}; "
         f"{payload['workers']} workers, {payload['wall_s']:.0f} s "
         f"(designs {payload['design_s']:.0f} s; the runs' processor time "
@@ -677,7 +698,9 @@ def _per_sensor(records: list[dict[str, Any]]) -> str:
     """The step bound and the blind zone of each instrument, from the runs' bounds."""
     seen: dict[str, dict[str, Any]] = {}
     for r in records:
-        seen.setdefault(r["draw"]["sensor"], r.get("bounds") or {})
+        config = r["draw"].get("config", CONFIG)
+        name = r["draw"]["sensor"] + ("" if config == CONFIG else f" (`{config}`)")
+        seen.setdefault(name, r.get("bounds") or {})
     parts = []
     for name, b in sorted(seen.items()):
         text = f"{name}: step {_f(b.get('step_m'))} m"
@@ -760,7 +783,7 @@ def update_readme(readme: Path, results: Path) -> None:
     bounds = Bounds(**payload["bounds"])
     records = payload["summary"]["records"]
     judge(records)
-    payload["summary"] = summarise_records(records, bounds)
+    payload["summary"] = summarise_records(records)
     payload["verdict_rows"] = verdict_rows(payload["summary"], bounds, False, payload["wall_s"])
     payload["verdict"] = all(ok is not False for *_, ok in payload["verdict_rows"])
     text = readme.read_text(encoding="utf-8")

@@ -26,7 +26,7 @@ from conftest import needs_cc
 from benchmarks import safety
 from bottomfollow.designer.cli import main
 from bottomfollow.designer.cli.sim import simulate_inputs
-from bottomfollow.designer.config import ConfigError, default_config
+from bottomfollow.designer.config import ConfigError, default_config, load_config
 from bottomfollow.designer.seabed import resolve_seabed
 from bottomfollow.designer.sim import (
     LOG_COLUMNS,
@@ -223,6 +223,21 @@ def test_draws_are_seeded_per_family_and_parse() -> None:
                                                              d.seabed.split(".npz")[0])
         assert opts.z0 == pytest.approx(float(sb.depth_at(0.0)) - d.altitude0)
         assert cfg.sensor.preset == d.sensor and (cfg.sensor.ahrs is not False) == d.ahrs
+        # each family flies the design whose envelope climbs its slopes
+        assert cfg.name == safety.FAMILY_CONFIGS.get(d.family, safety.CONFIG) == d.config
+        assert d.command().split()[2] == d.config
+
+
+def test_family_designs_climb_their_slopes() -> None:
+    """A family flies a design whose pitch envelope exceeds the family's steepest slope
+    (issue 19: slopes up to the design's climb capability); the paper's sinusoid (45 deg)
+    is beyond real_seabed's envelope, so it flies the paper's design."""
+    for family, config in safety.FAMILY_CONFIGS.items():
+        assert family in safety.FAMILIES
+        sb = resolve_seabed(f"family:{family}")
+        slope = math.degrees(math.atan(float(np.max(np.abs(np.gradient(sb.depth, sb.spacing))))))
+        assert slope > load_config(safety.CONFIG).limits.theta_max_deg - 1.0
+        assert slope < load_config(config).limits.theta_max_deg - 10.0
 
 
 def _draw(**kw: Any) -> safety.Draw:
