@@ -28,6 +28,9 @@ benchmarks.design_timing``), all three in ``--out`` (default
 N = 1 only, a coarse grid sweep, short C runs with gcc only, a 4-run
 Monte Carlo extrapolated to 100 runs, 3 repeats of each CLI start-up and
 the quick safety campaign (33 draws).
+``--readme README.md`` runs nothing: it writes the last full run's table (``OUT/results.md``,
+refused when it is a ``--quick`` run) into the README between :data:`README_BEGIN` and
+:data:`README_END`, so that no figure of the README's Benchmarks section is typed by hand.
 A benchmark that raises becomes a ``CRASHED`` row (with the traceback on
 stderr) and the others still run. Exit status 0 whatever the figures (they
 are reported, not asserted) unless ``--strict`` is given, then 1 if a target
@@ -74,6 +77,34 @@ from benchmarks.common import (
     timing_verdict,
     verdict,
 )
+from bottomfollow.designer.config import ConfigError
+
+README_BEGIN = ("<!-- benchmarks:begin (python -m benchmarks, then "
+                "python -m benchmarks --readme README.md) -->")
+README_END = "<!-- benchmarks:end -->"
+
+
+def update_readme(readme: Path, out_dir: Path) -> None:
+    """Replace the README's block between :data:`README_BEGIN` and :data:`README_END` by
+    the table of the full run in ``out_dir`` (``results.md`` without its title).
+
+    Raises
+    ------
+    ConfigError
+        The results are missing or from ``--quick``, or the README has no markers.
+    """
+    js, md = out_dir / "results.json", out_dir / "results.md"
+    if not (js.is_file() and md.is_file()):
+        raise ConfigError("--readme", f"{md} not found: run python -m benchmarks first")
+    if json.loads(js.read_text(encoding="utf-8")).get("quick"):
+        raise ConfigError("--readme", f"{js} is a --quick run")
+    body = md.read_text(encoding="utf-8").split("\n", 1)[1].strip("\n")
+    text = readme.read_text(encoding="utf-8")
+    a, b = text.find(README_BEGIN), text.find(README_END)
+    if a < 0 or b < a:
+        raise ConfigError("--readme", f"{readme} has no {README_BEGIN!r} ... {README_END!r} block")
+    readme.write_text(text[:a] + f"{README_BEGIN}\n{body}\n{README_END}"
+                      + text[b + len(README_END):], encoding="utf-8")
 
 
 def _say(msg: str) -> None:
@@ -217,7 +248,17 @@ def main(argv: list[str] | None = None) -> int:
                     help="as --strict, and exit 1 on a missed wall-clock target (SLOW) too")
     ap.add_argument("--out", type=Path, default=RESULTS_DIR,
                     help=f"output directory (default: {RESULTS_DIR})")
+    ap.add_argument("--readme", type=Path, metavar="README",
+                    help="run nothing: write the last full run's table (in --out) into README")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.readme is not None:
+        try:
+            update_readme(args.readme, args.out)
+        except (ConfigError, OSError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(f"written: {args.readme}")
+        return 0
     t0 = time.perf_counter()
     machine = machine_info()
     _say(f"[benchmarks] machine: {machine_line(machine)}")

@@ -137,3 +137,29 @@ def test_ci_runs_the_quick_benchmarks_strict() -> None:
     cmds = [shlex.split(ln) for ln in text.splitlines()
             if ln.strip().startswith("python3 -m benchmarks")]
     assert cmds and all({"--quick", "--strict"} <= set(c) for c in cmds), cmds
+
+
+def test_readme_block_is_written_from_a_full_run_only(stub_benchmarks: dict[str, Any],
+                                                      tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """``--readme`` copies the last full run's table between the markers (nothing typed by
+    hand) and refuses a --quick run, a missing run and a README without the markers."""
+    readme = tmp_path / "README.md"
+    text = f"before\n{runner.README_BEGIN}\nstale\n{runner.README_END}\nafter\n"
+    readme.write_text(text)
+    out = tmp_path / "res"
+    assert runner.main(["--readme", str(readme), "--out", str(out)]) == 2   # no run yet
+    assert runner.main(["--quick", "--out", str(out)]) == 0
+    assert runner.main(["--readme", str(readme), "--out", str(out)]) == 2   # quick
+    assert readme.read_text() == text
+    monkeypatch.setattr(runner.blas_threads, "run_section", lambda: _ok("BLAS threads"))
+    monkeypatch.setattr(runner.tune_timing, "run_section", lambda: _ok("tune"))
+    assert runner.main(["--out", str(out)]) == 0   # a full run (of the stubs)
+    assert runner.main(["--readme", str(readme), "--out", str(out)]) == 0
+    got = readme.read_text()
+    assert got.startswith("before\n") and got.endswith(f"{runner.README_END}\nafter\n")
+    assert "stale" not in got and "design figure" in got and "# Benchmarks" not in got
+    (tmp_path / "bare.md").write_text("no markers\n")
+    assert runner.main(["--readme", str(tmp_path / "bare.md"), "--out", str(out)]) == 2
+    assert "error:" in capsys.readouterr().err
