@@ -136,3 +136,49 @@ def test_no_contact_with_echoes_0_8_s_late(seed: int) -> None:
     d = run_design(cfg)
     r = simulate(cfg, sb, "regulator", opts, design=d, backend="c")
     assert not r.metrics["contact"], r.metrics
+
+
+#: A start 46 m above a flat seabed with the Imagenex 852 (50 m range): before the
+#: dive bound the capture dived at 40 deg, the cone's nearest ray left the range, the
+#: outage climbed, the echo came back, and so on: 8 reversals of a saturated q_ref in
+#: the first 60 s and the seabed estimate 32 m off after the fourth outage.
+DEEP_START = ("real_seabed --seabed family:flat:depth=60 --sensor imagenex852 --t-final 120 "
+              "--altitude0 46.27 --pitch0 9.4 --ping-rate 1.25 --latency-error 0.619 "
+              "--seed 672125669")
+
+
+@needs_cc
+def test_the_dive_keeps_the_echo_in_range() -> None:
+    """The dive bound (docs/capture.md): no outage, at most 2 reversals, the estimate
+    within 2 m of the seabed; the bound is the cone's geometry: the nearest ray at
+    the deepest pitch reached stays inside the range at the altitude flown."""
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(DEEP_START), {})
+    d = run_design(cfg)
+    r = simulate(cfg, sb, "regulator", dataclasses.replace(opts, log_dt=cfg.sampling.dt_control),
+                 design=d, backend="c")
+    flags = r.log["flags"].astype(np.int64)
+    p = controller_params(d)
+    outage = int(p["flags"]["ALT_OUTAGE"])
+    assert not np.any(flags & outage)
+    log = np.column_stack([r.log[c] for c in LOG_COLUMNS])
+    assert clearance_figures(log, 2.0, float(cfg.limits.q_max))["q_reversals_60s"] <= 2
+    assert np.max(np.abs(r.log["z_s_est"] - r.log["z_s"])) < 2.0
+    rng = p["range"]
+    alt = r.log["z_s"] - r.log["z"]
+    nearest = np.maximum(np.abs(r.log["theta"] + rng["mount"]) - rng["half_beam"], 0.0)
+    assert np.all(alt / np.cos(nearest) < rng["range_max"])
+
+
+@needs_cc
+def test_dive_bound_c_and_python_agree() -> None:
+    """The dive bound in the Python twin is the C's: a deep start over a flat seabed,
+    20 s, the two back ends' logs bit for bit (double)."""
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(DEEP_START.replace("120", "20")), {})
+    d = run_design(cfg)
+    o = dataclasses.replace(opts, log_dt=cfg.sampling.dt_control)
+    c = simulate(cfg, sb, "regulator", o, design=d, backend="c")
+    py = simulate(cfg, sb, "regulator", o, design=d, backend="python")
+    assert np.any(c.log["flags"].astype(np.int64) & int(controller_params(d)["flags"]
+                                                       ["PITCH_ENVELOPE"]))
+    for col in ("theta", "q_ref", "z_s_est"):
+        assert np.array_equal(c.log[col], py.log[col]), col

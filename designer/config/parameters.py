@@ -384,6 +384,10 @@ PARAMETERS: tuple[Parameter, ...] = (
        "tan(this x theta_env), theta_env = limits.theta_max_deg - safety.pitch_margin_deg: a "
        "pull-up at the envelope outruns them with a fifth of the pitch range to spare; "
        "safety.slope_max must lie below", ""),
+    _k("RANGE_KEEP_SIGMAS", 3.0, "-", "> 0", "bf_step_range's dive keeps the echo in range "
+       "(docs/capture.md): the cone's nearest ray stays this many std of the direction "
+       "noise (BF_SIGMA_PITCH) inside the angle at which the estimated seabed is at "
+       "the instrument's maximum range", "BF_KEEP_M"),
     _k("CAPTURE_CONFIDENCE", 0.95, "-", "(0, 1)", "capture governor (docs/capture.md): a "
        "harmonic estimate that is noise alone passes at most half the table's feed-forward "
        "in this fraction of the periods (BF_CAPTURE_K2 = chi2 quantile(2N) / 2N)",

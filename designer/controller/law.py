@@ -1,7 +1,7 @@
 """The law and the safety layer of the Python reference: the reference depth, the
 floor, the capture governor (docs/capture.md), eq. (11c) and (13), the pitch envelope
-and the saturations (``bf_back``, ``bf_capture`` and the law of the generated C;
-:mod:`.reference`)."""
+(with ``bf_step_range``'s dive bound that keeps the echo in range) and the saturations
+(``bf_back``, ``bf_capture`` and the law of the generated C; :mod:`.reference`)."""
 
 from __future__ import annotations
 
@@ -107,6 +107,7 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
                 pz, pw, pth, alpha = c.z_s_hold, 0.0, 0.0, 0.0
     K = c.K
     ez = eta1[0] - pz
+    ez_raw = ez
     if ez > c.e_max:
         ez = c.e_max
         flags |= fl["DEPTH_ERROR_BOUNDED"]
@@ -135,6 +136,19 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
     q, flags = clearance(c, q, flags, zf, u, sth, cth, kf, pitch)
     up = c.k_env * (c.theta_env - th)
     lo = c.k_env * (-c.theta_env - th)
+    if kf and not c.r_vertical and not c.outage_active:
+        # the dive keeps the first echo in range (docs/capture.md)
+        sl = 0.0
+        for i, om in enumerate(c.Omega):
+            sl = sl + om * eta2[2 + 2 * i]
+        gam = math.atan(sl)
+        xr = (c.h_d - ez_raw) * math.cos(gam) / c.r_max
+        if 0.0 < xr < 1.0:
+            acc = math.atan2(math.sqrt(1.0 - xr * xr), xr)
+            thl = (c.r_keep - gam) - c.r_mount - c.r_half - acc
+            thl = thl if thl < 0.0 else 0.0
+            lok = c.k_env * (thl - th)
+            lo = lok if lok > lo else lo
     if c._pitch_ok(pitch):
         upm = c.k_env * (c.theta_env_ahrs - pitch)
         lom = c.k_env * (-c.theta_env_ahrs - pitch)

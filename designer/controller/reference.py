@@ -196,7 +196,7 @@ class ReferenceController:
         self.r_vertical = bool(r["vertical"])
         self.r_mount = float(r["mount"])
         self.r_half = float(r["half_beam"])
-        self.r_max = float(r["range_max"])
+        self.r_max, self.r_keep = float(r["range_max"]), float(r["keep"])
         self.r_two_over_c = float(r["two_over_c"])
         self.r_delay = float(r["delay"])
         self.hist = int(r["hist"])

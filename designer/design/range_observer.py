@@ -188,6 +188,9 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         "sidelobe": 0.0 if e.vertical else math.radians(e.sidelobe_deg),
         "lobe_reach": (math.radians(e.sidelobe_incidence_deg)
                        + constant("LOBE_REACH_SIGMAS") * sigma_pitch),
+        # the dive keeps the cone's nearest ray this far inside the range's angle
+        # (docs/capture.md): the direction noise's RANGE_KEEP_SIGMAS std
+        "keep": constant("RANGE_KEEP_SIGMAS") * sigma_pitch,
         # the slope tracker (the model's slope process, seabed.slope_walk): depth and
         # slope below the vehicle, random walks in the distance travelled
         "tracker": noise.tracker,
