@@ -1533,14 +1533,15 @@ static int bf_back(bf_controller *c, uint32_t flags, int reinit, int kf, int pit
         /* the dive keeps the first echo in range: over the estimated seabed (altitude
            h, tilt gam) the nearest ray of the cone at the beam axis th + BF_MOUNT lies
            within acos(h cos(gam) / BF_RANGE_MAX) of the seabed normal -gam, less
-           BF_KEEP_M for the direction noise (docs/capture.md) */
+           BF_KEEP_M for the direction noise; a falling seabed (gam > 0) and the
+           factor cos(gam) <= 1 are not credited (docs/capture.md) */
         bf_real sl = BF_R(0.0);
         bf_real gam, xr;
         for (i = 0; i < BF_N_HARMONICS; ++i) {
             sl = sl + bf_Omega[i] * c->eta2[2 + 2 * i];
         }
-        gam = BF_ATAN(sl);
-        xr = (BF_H_D - ez_raw) * BF_COS(gam) / BF_RANGE_MAX;
+        gam = (sl < BF_R(0.0)) ? BF_ATAN(sl) : BF_R(0.0);
+        xr = (BF_H_D - ez_raw) / BF_RANGE_MAX;
         if (xr > BF_R(0.0) && xr < BF_R(1.0)) {
             bf_real acc = BF_ATAN2(BF_SQRT(BF_R(1.0) - xr * xr), xr);
             bf_real thl = (BF_KEEP_M - gam) - BF_MOUNT - BF_HALF_BEAM - acc;

@@ -141,8 +141,8 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
         sl = 0.0
         for i, om in enumerate(c.Omega):
             sl = sl + om * eta2[2 + 2 * i]
-        gam = math.atan(sl)
-        xr = (c.h_d - ez_raw) * math.cos(gam) / c.r_max
+        gam = math.atan(sl) if sl < 0.0 else 0.0  # a falling seabed is not credited
+        xr = (c.h_d - ez_raw) / c.r_max
         if 0.0 < xr < 1.0:
             acc = math.atan2(math.sqrt(1.0 - xr * xr), xr)
             thl = (c.r_keep - gam) - c.r_mount - c.r_half - acc
