@@ -325,13 +325,16 @@ def _break_run(tracker: bool) -> dict[str, float]:
 def test_slope_tracker_follows_a_break() -> None:
     """The slope tracker takes a break of the seabed's slope within seconds; the
     exo-state, whose slope must stay slow, takes half a minute (measured: 6.2 s and
-    34.8 s); with the tracker off its state stays at the reset values."""
+    34.4 s). Without the model's slope process (``seabed.slope_walk = 0``) there is no
+    tracker (its state stays at the reset values) and the slope is left to the
+    reverting harmonic, which does not reach 90 % of it within the 60 s after the
+    break (docs/seabed-model.md)."""
     on = _break_run(True)
     assert on["tracker"] < 8.0 and on["exo"] > 4.0 * on["tracker"]
     assert on["trk_end"] == pytest.approx(0.1, abs=2e-3)
     off = _break_run(False)
     assert "tracker" not in off and off["trk_end"] == 0.0
-    assert off["exo"] == pytest.approx(on["exo"], abs=0.05)
+    assert off.get("exo", math.inf) > on["exo"]
 
 
 def test_echo_loop_with_the_tracker_is_stable() -> None:
