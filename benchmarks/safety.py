@@ -4,7 +4,9 @@ Issue 19, items 4 (b) and 5: a safety claim is a count over a campaign, judged
 with the real sensor and plant. Every run flies the shipped firmware path
 (``bf_step_range``, the generated C in the compiled simulation core) with a real
 echo sounder, and the same draw is flown again with ``simple`` (the paper's
-simpler controller, with the firmware's tilt compensation when there is an AHRS).
+simpler controller, with the firmware's tilt compensation when there is an AHRS and
+the regulator's rule for a lost echo: a no-return value, NaN or a range at the
+instrument's maximum holds the last valid seabed).
 
 The draws (:func:`draw_campaign`; every figure below is a module constant):
 
@@ -95,6 +97,7 @@ from bottomfollow.designer.sim import SimulationError, build_core, check_dask_ad
 from bottomfollow.designer.sim import make_controller as make_setup
 from bottomfollow.designer.sim.campaign import campaign_worker
 from bottomfollow.designer.sim.dask import _core_sha, _run_dask
+from bottomfollow.designer.sim.runspec import flown_sensors
 
 #: The configuration the runs fly (the shipped real-seabed design) ...
 CONFIG = "real_seabed"
@@ -400,14 +403,15 @@ def prepare(draws: list[Draw]) -> Prepared:
     """Each draw's inputs through ``simulate``'s parser, for the regulator and ``simple``.
 
     Runs are grouped by their configuration's name and sensor section (one regulator
-    build per group) and by ``("simple", name)`` (one core). ``bounds`` are those of
-    :data:`CONFIG` (the verdict's clearance; each run is judged on its own design's,
-    :func:`judge`).
+    build per group) and by ``("simple", name)`` (one core; ``simple``'s parameters per
+    sensor section: its validity rule reads the instrument's maximum range). ``bounds``
+    are those of :data:`CONFIG` (the verdict's clearance; each run is judged on its own
+    design's, :func:`judge`).
     """
     groups: dict[Any, list[Any]] = {}
     configs: dict[Any, Config] = {}
     seabeds: list[Seabed] = []
-    simple_params: dict[str, np.ndarray] = {}
+    simple_params: dict[Any, np.ndarray] = {}
     bounds: Bounds | None = None
     read: dict[Any, Config] = {}
     for d in draws:
@@ -418,10 +422,11 @@ def prepare(draws: list[Draw]) -> Prepared:
         configs.setdefault(key, cfg)
         groups.setdefault(key, []).append((2 * d.index, cfg, sb, "regulator", opts,
                                            np.zeros(0)))
-        if d.config not in simple_params:
-            simple_params[d.config] = make_setup("simple", cfg, None, need_c=True).params
+        if key not in simple_params:
+            simple_params[key] = make_setup("simple", cfg, None, need_c=True,
+                                            sensor=flown_sensors(cfg, opts)).params
         groups.setdefault(("simple", d.config), []).append(
-            (2 * d.index + 1, cfg, sb, "simple", opts, simple_params[d.config]))
+            (2 * d.index + 1, cfg, sb, "simple", opts, simple_params[key]))
         seabeds.append(sb)
     if bounds is None:
         bounds = guarantee_bounds(simulate_inputs(
@@ -544,9 +549,9 @@ def summarise_records(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Per-family figures, the worst runs and the totals of the verdict, from the runs'
     records (judged by :func:`judge`; ``--readme`` recomputes them from ``safety.json``).
 
-    Item 5 is checked on every draw and, apart, on the draws without lost echoes:
-    ``simple`` takes the Imagenex 852's no-return value (its maximum range) for a
-    range, so with lost echoes its lowest altitude says little about the regulator.
+    Item 5 is checked on every draw and, apart, on the draws without lost echoes (no
+    dropouts, no bursts: the two controllers' reading of the sensor then differs only
+    in what each makes of the samples it has).
     """
     families = {}
     for fam in FAMILIES:

@@ -383,9 +383,10 @@ def test_baselines_get_tilt_compensation() -> None:
     """simple receives range x max(0.707, cos(pitch + mount)) from a body-fixed beam with
     an AHRS (ArduSub's rule); the ideal altimeter and the regulator do not (pid's filter
     does its own: tests/test_pid_agl.py)."""
-    from bottomfollow.designer.sim.loop import tilt_factor
+    from bottomfollow.designer.controller.baselines import tilt_factor
 
     assert tilt_factor(0.0) == 1.0
     assert tilt_factor(math.radians(30.0)) == pytest.approx(math.cos(math.radians(30.0)))
     assert tilt_factor(math.radians(60.0)) == 0.707
     assert tilt_factor(-math.radians(80.0)) == 0.707
+    assert tilt_factor(math.nan) == 1.0  # no AHRS: the range as it is

@@ -10,9 +10,10 @@ generated ``bf_controller.c``):
     ``q_r = K (eta1 - [z_s, 0, 0])`` in the renamed coordinates of eq. (7),
     where the depth channel is ``z_c = depth + h_d`` and the target is the
     measured seabed depth ``z_s = depth + altitude`` (held between altimeter
-    samples). ``u_r`` from eq. (13). Same gains ``K``, ``L1`` (first column),
-    the same saturations ``|u_r| <= u_max``, ``|q_r| <= q_max``, and the same
-    backward-Euler discretisation (design notes, item 10).
+    samples, and over a lost echo: the sensor's validity rule of the regulator,
+    :func:`range_valid`). ``u_r`` from eq. (13). Same gains ``K``, ``L1`` (first
+    column), the same saturations ``|u_r| <= u_max``, ``|q_r| <= q_max``, and the
+    same backward-Euler discretisation (design notes, item 10).
 
 ``pid``
     A conventional successive-loop altitude hold, the baseline a user would
@@ -34,7 +35,15 @@ generated ``bf_controller.c``):
 Every controller has ``init(depth, altitude)`` and
 ``step(depth, altitude, fresh) -> (u_ref, q_ref, flags)``, the signature of
 :class:`designer.reference.ReferenceController`. A controller with
-``uses_pitch = True`` also gets ``set_pitch(theta)`` before each step.
+``uses_pitch = True`` also gets ``set_pitch(theta)`` before each step; both
+baselines get ``set_tilt(tilt)``, the beam's angle from the vertical, and the raw
+range as ``altitude``.
+
+Both baselines read a range as the regulator's ``bf_range_ok`` does: finite, in
+``(0, altitude_max]`` and below the instrument's maximum range (the Imagenex 852
+reports its range scale when it hears no echo, the PSA-916 zero, the Ping2 NaN:
+none of them is a seabed). Anything else is a lost echo: the last valid seabed is
+held (``ALT_INVALID``).
 
 The C versions of both baselines live in the simulation core
 (:mod:`designer.simulate`); :func:`simple_param_vector` and
@@ -85,6 +94,32 @@ def altitude_valid(altitude: float, altitude_max: float) -> bool:
     return math.isfinite(altitude) and 0.0 < altitude <= altitude_max
 
 
+def range_valid(r: float, altitude_max: float, range_max: float) -> bool:
+    """A usable echo-sounder range (m), the regulator's rule (``bf_range_ok``): finite,
+    in ``(0, altitude_max]`` and below ``range_max``, the instrument's maximum range (a
+    reading at it is the Imagenex 852's no-return value; ``inf`` for the ideal altimeter)."""
+    return altitude_valid(r, altitude_max) and r < range_max
+
+
+def sensor_range_max(sensors: Sensors | None) -> float:
+    """The maximum range (m) the baselines' validity rule compares with: the instrument's
+    ``max_range_m``; ``inf`` for the paper's ideal altimeter (``None`` or ``vertical``),
+    whose readings are valid up to ``altitude_max``."""
+    if sensors is None or sensors.echo.vertical:
+        return math.inf
+    return float(sensors.echo.max_range_m)
+
+
+def tilt_factor(tilt: float) -> float:
+    """Tilt compensation of a body-fixed beam's range for ``simple``, as firmware does it
+    (ArduSub's rangefinder: ``range x max(0.707, cos tilt)``; ``tilt`` = AHRS pitch +
+    mount, rad). A non-finite tilt (no AHRS): 1, the range as it is."""
+    if not math.isfinite(tilt):
+        return 1.0
+    c = math.cos(tilt)
+    return c if c > 0.707 else 0.707
+
+
 # ------------------------------------------------------------------ simple
 
 #: Order of the ``simple`` controller's parameter vector (C core and Python).
@@ -92,13 +127,16 @@ def altitude_valid(altitude: float, altitude_max: float) -> bool:
 SIMPLE_FIELDS = (
     "V_d", "c_w", "c_ww", "c_q", "h_d", "K0", "K1", "K2", "l0", "l1", "l2",
     "dt", "u_max", "q_max", "theta_max", "altitude_max", "newton_steps", "k_env",
-    "theta_est_max",
+    "theta_est_max", "range_max",
 )
 
 
 
-def simple_params(cfg: Config, K: np.ndarray, L1: np.ndarray) -> dict[str, float]:
-    """Parameters of the ``simple`` controller: nominal model, gains, limits.
+def simple_params(cfg: Config, K: np.ndarray, L1: np.ndarray,
+                  sensors: Sensors | None = None) -> dict[str, float]:
+    """Parameters of the ``simple`` controller: nominal model, gains, limits, and the
+    maximum range of the instrument ``sensors`` flies (:func:`sensor_range_max`;
+    ``None``: the ideal altimeter).
 
     ``L1`` is the (3, 2) vehicle-observer gain of eq. (11a); only its first
     (depth-innovation) column is used, as in the paper's Section 5.
@@ -117,6 +155,7 @@ def simple_params(cfg: Config, K: np.ndarray, L1: np.ndarray) -> dict[str, float
         "newton_steps": float(cfg.sampling.newton_steps),
         "k_env": float(cfg.safety.k_env),
         "theta_est_max": math.radians(max(THETA_EST_MAX_DEG, cfg.limits.theta_max_deg)),
+        "range_max": sensor_range_max(sensors),
     }
 
 
@@ -136,8 +175,13 @@ class SimpleController:
 
     ``q_{k-1}`` is the rate command that was applied over the last period and
     ``l`` the first column of ``L1``. ``z_s`` is the last valid measured seabed
-    depth (depth + altitude at the altimeter sample). As in the regulator's
-    reference (:mod:`..reference`), whose observer step it shares
+    depth: ``depth + r max(0.707, cos tilt)`` at a fresh range ``r`` that passes
+    :func:`range_valid` with a finite depth (``tilt`` from :meth:`set_tilt`, the
+    firmware's tilt compensation, :func:`tilt_factor`; NaN: none); a lost echo (a
+    no-return value, NaN, a range at or beyond the instrument's maximum) holds it
+    and sets ``ALT_INVALID``. A non-finite depth runs the observer open loop
+    (``DEPTH_INVALID``), as the regulator's ``bf_front`` does. As in the
+    regulator's reference (:mod:`..reference`), whose observer step it shares
     (:func:`..observer.observer1_step`), the pitch estimate is clamped to
     ``+/- theta_est_max`` after each Newton step, and the pitch envelope
     ``k_env (-theta_max - eta_th) <= q <= k_env (theta_max - eta_th)`` is
@@ -154,34 +198,48 @@ class SimpleController:
         self.eta = [0.0, 0.0, 0.0]
         self.zs = 0.0
         self.q_prev = 0.0
+        self.tilt = math.nan
+
+    def set_tilt(self, tilt: float) -> None:
+        """The beam's angle from the vertical (rad: AHRS pitch + mount) for the coming
+        step; NaN: unknown (no AHRS), the range is used as it is."""
+        self.tilt = tilt
 
     def seabed_estimate(self) -> float:
         """The held seabed depth the law uses (m), as the C core logs it."""
         return self.zs
 
+    def _valid(self, altitude: float) -> bool:
+        p = self.p
+        return range_valid(altitude, p["altitude_max"], p["range_max"])
+
     def init(self, depth: float, altitude: float) -> None:
         """Start the observer at the first measurements (``w = theta = 0``)."""
         p = self.p
-        self.eta = [depth + p["h_d"], 0.0, 0.0]
-        ok = altitude_valid(altitude, p["altitude_max"])
-        self.zs = depth + altitude if ok else depth + p["h_d"]
+        d0 = depth if math.isfinite(depth) else 0.0
+        self.eta = [d0 + p["h_d"], 0.0, 0.0]
+        ok = self._valid(altitude) and math.isfinite(depth)
+        self.zs = d0 + altitude * tilt_factor(self.tilt) if ok else d0 + p["h_d"]
         self.q_prev = 0.0
 
     def step(self, depth: float, altitude: float, fresh: int) -> tuple[float, float, int]:
         """One control period; returns ``(u_ref, q_ref, flags)``."""
         p = self.p
         flags = 0
+        depth_ok = math.isfinite(depth)
+        if not depth_ok:
+            flags |= FLAG_DEPTH_INVALID
         if fresh:
-            if altitude_valid(altitude, p["altitude_max"]):
-                self.zs = depth + altitude
+            if self._valid(altitude) and depth_ok:
+                self.zs = depth + altitude * tilt_factor(self.tilt)
             else:
                 flags |= FLAG_DROPOUT
-        zc = depth + p["h_d"]
+        zc = depth + p["h_d"] if depth_ok else 0.0
         dt = p["dt"]
         gain = (p["l0"], p["l1"], p["l2"])
         fp_p = (p["V_d"], p["c_w"], p["c_ww"], p["c_q"])
-        eta = observer1_step(self.eta, self.q_prev, zc, 1.0, gain, fp_p, dt,
-                             int(p["newton_steps"]), p["theta_est_max"])
+        eta = observer1_step(self.eta, self.q_prev, zc, 1.0 if depth_ok else 0.0, gain, fp_p,
+                             dt, int(p["newton_steps"]), p["theta_est_max"])
         self.eta = eta
         qr = p["K0"] * (eta[0] - self.zs) + p["K1"] * eta[1] + p["K2"] * eta[2]
         q, env = _envelope(qr, eta[2], p["theta_max"], p["k_env"])
@@ -366,8 +424,7 @@ def pid_params(cfg: Config, tuning: PIDTuning | None = None,
         "kf_decay": math.exp(-dt / AGL_DECAY_TAU_S),
         # a reading at the instrument's maximum range is no echo (the Imagenex 852
         # reports its range scale), as ArduPilot's rangefinder status OutOfRangeHigh
-        "kf_range_max": (math.inf if sensors is None or sensors.echo.vertical
-                         else float(sensors.echo.max_range_m)),
+        "kf_range_max": sensor_range_max(sensors),
         # after a reset: the rate unknown to one seabed slope of 45 deg (std V_d)
         "kf_p_v0": V_d * V_d,
         # the seabed rate a 45-degree envelope can follow at most
@@ -448,7 +505,8 @@ class PIDController:
     def init(self, depth: float, altitude: float) -> None:
         """Start the filters at the first measurements."""
         p = self.p
-        ok = altitude_valid(altitude, p["altitude_max"]) and math.isfinite(depth)
+        ok = range_valid(altitude, p["altitude_max"], p["kf_range_max"]) \
+            and math.isfinite(depth)
         c = math.cos(self.tilt) if math.isfinite(self.tilt) else 1.0
         d0 = depth if math.isfinite(depth) else 0.0
         self.zs = d0 + altitude * c if ok else d0 + p["h_d"]
@@ -458,7 +516,8 @@ class PIDController:
         self.integ = 0.0
         self.e_prev = d0 - (self.zs - p["h_d"])
         self.de = 0.0
-        self.since = 0.0
+        # no range yet: the first valid one resets the filter (as after an outage)
+        self.since = 0.0 if ok else p["kf_reset"]
 
     def _fuse(self, y: float) -> int:
         """The measurement update with seabed depth ``y`` (m); returns flags."""
@@ -505,8 +564,8 @@ class PIDController:
             flags |= FLAG_DEPTH_INVALID
         if fresh:
             c = math.cos(self.tilt) if math.isfinite(self.tilt) else 1.0
-            if altitude_valid(altitude, p["altitude_max"]) and depth_ok \
-                    and altitude < p["kf_range_max"] and c >= p["kf_cos_min"]:
+            if range_valid(altitude, p["altitude_max"], p["kf_range_max"]) and depth_ok \
+                    and c >= p["kf_cos_min"]:
                 flags |= self._fuse(depth + altitude * c)
             else:
                 flags |= FLAG_DROPOUT

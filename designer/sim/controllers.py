@@ -58,9 +58,10 @@ def make_controller(name: str, cfg: Config, design: Any = None, *,
     ``design`` (a :class:`designer.design.Design`) is required for
     ``regulator``; for the baselines only its gains are used (computed from
     ``cfg`` if it is ``None``). ``sensor`` is the instrument the run flies
-    (``None``: the configuration's ``[sensor]``): ``pid`` takes its filter's noise
-    from it, and, unless ``pid_tuning`` is given, its preset's tuned gains
-    (:func:`..controller.baselines.tuned_pid`).
+    (``None``: the configuration's ``[sensor]``): both baselines take its maximum
+    range for their validity rule (:func:`..controller.baselines.range_valid`),
+    ``pid`` its filter's noise, and, unless ``pid_tuning`` is given, its preset's
+    tuned gains (:func:`..controller.baselines.tuned_pid`).
 
     Raises
     ------
@@ -72,7 +73,8 @@ def make_controller(name: str, cfg: Config, design: Any = None, *,
                           + ", ".join(CONTROLLERS))
     if name == "simple":
         K, L1 = _gains(cfg, design)
-        sp = ctl.simple_params(cfg, K, L1)
+        sp = ctl.simple_params(cfg, K, L1, from_config(cfg) if sensor is None
+                               else resolve(sensor))
         return ControllerSetup(name, ctl.simple_param_vector(sp),
                                lambda: ctl.SimpleController(sp))
     if name == "pid":

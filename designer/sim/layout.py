@@ -11,7 +11,7 @@ from ..controller.flags import c_defines
 from .sixdof import SD_FIELDS
 
 #: Version of the core's C interface (``sim_abi_version``): bump it when the layouts change.
-SIM_ABI = 12
+SIM_ABI = 13
 
 #: Columns of the log (one row per ``log_dt``, at control instants, after the
 #: controller's step). ``z_s_est`` is the seabed depth the controller believes

@@ -16,13 +16,6 @@ from .scenario import SimulationError
 from .sensors import delay_steps, measure
 
 
-def tilt_factor(tilt: float) -> float:
-    """Tilt compensation of a body-fixed beam's range for ``simple``, as firmware does it
-    (ArduSub's rangefinder: ``range x max(0.707, cos tilt)``; tilt = AHRS pitch + mount, rad)."""
-    c = math.cos(tilt)
-    return c if c > 0.707 else 0.707
-
-
 def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
     """The loop in Python with any controller object (``init``/``step``; see module doc).
 
@@ -60,7 +53,7 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
     has_ahrs = Pv[P["sn_ahrs"]] != 0.0
     no_ahrs = Pv[P["sn_no_ahrs"]] != 0.0
     tilt = Pv[P["sn_vertical"]] == 0.0 and spec.controller in ("simple", "pid") and not no_ahrs
-    agl = hasattr(controller, "set_tilt")
+    tilted = hasattr(controller, "set_tilt")  # the baselines (sim_core.c)
     ranged = Pv[P["reg_range"]] != 0.0 and hasattr(controller, "step_range")
     pending: deque[tuple[int, float]] = deque()  # (delivery step, range): the ring buffer
     depth = math.nan
@@ -84,11 +77,10 @@ def run_python(spec: RunSpec, controller: Any) -> tuple[np.ndarray, np.ndarray]:
         if uses_pitch:
             controller.set_pitch(pitch_m)
         alt_in = alt
-        if agl:  # pid's filter gates and compensates the raw range itself (sim_core.c)
+        if tilted:  # the raw range and the beam's tilt: simple and pid check and
+            # compensate the range themselves (NaN: no AHRS; 0: the vertical altimeter)
             controller.set_tilt(pitch_m + float(Pv[P["sn_mount"]]) if tilt
                                 else (0.0 if Pv[P["sn_vertical"]] != 0.0 else math.nan))
-        elif tilt:  # simple's tilt compensation (as tilt_factor in sim_core.c)
-            alt_in = alt * tilt_factor(pitch_m + float(Pv[P["sn_mount"]]))
         if ranged:  # the raw range and the AHRS pitch (NaN: none), bf_step_range
             pitch_in = math.nan if no_ahrs else pitch_m
             if k == 0:

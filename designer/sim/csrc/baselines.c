@@ -6,31 +6,55 @@
 #include "sim_layout.h"
 #include "sim_model.h"
 
+/* A usable range (m), the regulator's bf_range_ok: finite, in (0, altitude_max] and
+   below the instrument's maximum range (the Imagenex 852's no-return value is its
+   range scale). Python twin range_valid. */
+static int range_valid(double r, double amax, double rmax)
+{
+    return alt_valid(r, amax) && r < rmax;
+}
+
 /* ------------------------------------------------------------ simple */
+/* Tilt compensation of a range along a body-fixed beam (ArduSub's rangefinder:
+   range x max(0.707, cos tilt)); tilt = AHRS pitch + mount angle (rad); NaN: none. */
+static double tilt_factor(double tilt)
+{
+    double c;
+    if (!isfinite(tilt)) return 1.0;
+    c = cos(tilt);
+    return c > 0.707 ? c : 0.707;
+}
+
 void simple_init(simple_state_t *c, const double *p, double depth, double alt)
 {
-    c->eta[0] = depth + p[S_h_d];
+    int ok = range_valid(alt, p[S_altitude_max], p[S_range_max]) && isfinite(depth);
+    double d0 = isfinite(depth) ? depth : 0.0;
+    c->eta[0] = d0 + p[S_h_d];
     c->eta[1] = 0.0;
     c->eta[2] = 0.0;
-    c->zs = alt_valid(alt, p[S_altitude_max]) ? depth + alt : depth + p[S_h_d];
+    c->zs = ok ? d0 + alt * tilt_factor(c->tilt) : d0 + p[S_h_d];
     c->q_prev = 0.0;
 }
 
 int simple_step(simple_state_t *c, const double *p, double depth, double alt, int fresh,
                 double *u_out, double *q_out)
 {
-    int flags = 0, i;
-    double zc = depth + p[S_h_d];
+    int flags = 0, i, depth_ok = isfinite(depth);
+    double zc = depth_ok ? depth + p[S_h_d] : 0.0;
     double l[3], eta[3];
     double qr, q, qs, hi, lo, th, ur, u;
     l[0] = p[S_l0]; l[1] = p[S_l1]; l[2] = p[S_l2];
+    if (!depth_ok) flags |= SIM_FLAG_DEPTH_INVALID;
     if (fresh) {
-        if (alt_valid(alt, p[S_altitude_max])) c->zs = depth + alt;
-        else flags |= SIM_FLAG_ALT_INVALID;
+        /* a lost echo (no return, NaN, at or beyond the maximum range) holds z_s */
+        if (range_valid(alt, p[S_altitude_max], p[S_range_max]) && depth_ok)
+            c->zs = depth + alt * tilt_factor(c->tilt);
+        else
+            flags |= SIM_FLAG_ALT_INVALID;
     }
-    /* the vehicle observer (11a) of the generated controller; p + S_V_d is f_p's [V_d,
-       c_w, c_ww, c_q] */
-    bf_observer1_step(c->eta, c->q_prev, zc, 1.0, l, p + S_V_d, p[S_dt],
+    /* the vehicle observer (11a) of the generated controller, open loop without a
+       depth; p + S_V_d is f_p's [V_d, c_w, c_ww, c_q] */
+    bf_observer1_step(c->eta, c->q_prev, zc, depth_ok ? 1.0 : 0.0, l, p + S_V_d, p[S_dt],
                       (int)p[S_newton_steps], p[S_theta_est_max], eta);
     for (i = 0; i < 3; ++i) c->eta[i] = eta[i];
     qr = p[S_K0] * (eta[0] - c->zs) + p[S_K1] * eta[1] + p[S_K2] * eta[2];
@@ -58,7 +82,7 @@ int simple_step(simple_state_t *c, const double *p, double depth, double alt, in
    x = [zs, v], seabed depth and its rate; Python twin PIDController. */
 void pid_init(pid_state_t *c, const double *p, double depth, double alt)
 {
-    int ok = alt_valid(alt, p[D_altitude_max]) && isfinite(depth);
+    int ok = range_valid(alt, p[D_altitude_max], p[D_kf_range_max]) && isfinite(depth);
     double cs = isfinite(c->tilt) ? cos(c->tilt) : 1.0;
     double d0 = isfinite(depth) ? depth : 0.0;
     c->zs = ok ? d0 + alt * cs : d0 + p[D_h_d];
@@ -70,7 +94,8 @@ void pid_init(pid_state_t *c, const double *p, double depth, double alt)
     c->integ = 0.0;
     c->e_prev = d0 - (c->zs - p[D_h_d]);
     c->de = 0.0;
-    c->since = 0.0;
+    /* no range yet: the first valid one resets the filter (as after an outage) */
+    c->since = ok ? 0.0 : p[D_kf_reset];
 }
 
 /* the measurement update with the seabed depth y (m); returns flags */
@@ -126,7 +151,7 @@ int pid_step(pid_state_t *c, const double *p, double depth, double alt, int fres
     if (!depth_ok) flags |= SIM_FLAG_DEPTH_INVALID;
     if (fresh) {
         double cs = isfinite(c->tilt) ? cos(c->tilt) : 1.0;
-        if (alt_valid(alt, p[D_altitude_max]) && depth_ok && alt < p[D_kf_range_max]
+        if (range_valid(alt, p[D_altitude_max], p[D_kf_range_max]) && depth_ok
             && cs >= p[D_kf_cos_min])
             flags |= pid_fuse(c, p, depth + alt * cs);
         else

@@ -4,7 +4,9 @@
 #ifndef SIM_BASELINES_H
 #define SIM_BASELINES_H
 
-typedef struct { double eta[3], zs, q_prev; } simple_state_t;
+/* simple: tilt the beam's angle from the vertical (rad, NaN: unknown, no tilt
+   compensation), set by the caller before each step */
+typedef struct { double eta[3], zs, q_prev, tilt; } simple_state_t;
 /* pid: theta the AHRS pitch and tilt the beam's angle from the vertical (rad, NaN:
    unknown), set by the caller before each step; zs, v, P the AGL filter (P00, P01,
    P11); since: periods since a range was fused */

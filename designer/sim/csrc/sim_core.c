@@ -15,14 +15,6 @@
 
 #include "sim_layout.h"
 
-/* Tilt compensation of a range along a body-fixed beam (ArduSub's rangefinder:
-   range x max(0.707, cos tilt)); tilt = AHRS pitch + mount angle (rad). */
-static double tilt_factor(double tilt)
-{
-    double c = cos(tilt);
-    return c > 0.707 ? c : 0.707;
-}
-
 /* ----------------------------------------------------------- metrics */
 static void acc(double *M, const double *P, double t, double e, double alt, double th,
                 double z)
@@ -146,20 +138,20 @@ int sim_run(const double *P, const double *dist, const double *sbarr, long sb_n,
         }
         cpid.theta = has_ahrs ? s[3] + pitch_add[k] : s[3];
         if (kind == 1 || kind == 2) {
-            /* simple gets the tilt compensation firmware gives it (ArduSub):
-               range x max(0.707, cos(AHRS pitch + mount)) for a body-fixed beam */
-            double alt_b = alt;
-            if (kind == 1) {
-                if (tilt) alt_b = alt * tilt_factor(cpid.theta + P[P_sn_mount]);
-                if (k == 0) simple_init(&cs, cp, depth, alt_b);
-                flags = simple_step(&cs, cp, depth, alt_b, fresh, &u_ref, &q_ref);
-            } else {
-                /* pid's AGL filter takes the raw range and the beam's tilt, gates and
-                   compensates it itself (NaN: no AHRS; 0: the vertical altimeter) */
-                cpid.tilt = tilt ? cpid.theta + P[P_sn_mount]
+            /* both baselines take the raw range and the beam's tilt (NaN: no AHRS; 0:
+               the vertical altimeter) and check the range as the regulator does;
+               simple compensates it as firmware does (ArduSub: range x max(0.707,
+               cos tilt)), pid's AGL filter gates and compensates it itself */
+            double tilt_b = tilt ? cpid.theta + P[P_sn_mount]
                                  : (P[P_sn_vertical] != 0.0 ? 0.0 : (double)NAN);
-                if (k == 0) pid_init(&cpid, cp, depth, alt_b);
-                flags = pid_step(&cpid, cp, depth, alt_b, fresh, &u_ref, &q_ref);
+            if (kind == 1) {
+                cs.tilt = tilt_b;
+                if (k == 0) simple_init(&cs, cp, depth, alt);
+                flags = simple_step(&cs, cp, depth, alt, fresh, &u_ref, &q_ref);
+            } else {
+                cpid.tilt = tilt_b;
+                if (k == 0) pid_init(&cpid, cp, depth, alt);
+                flags = pid_step(&cpid, cp, depth, alt, fresh, &u_ref, &q_ref);
             }
         }
 #if BF_HAVE_REGULATOR
