@@ -32,6 +32,8 @@ from .runs import (
     CONTROLLERS,
     PLACED,
     ROWS,
+    SURVEY_LENGTH_M,
+    SURVEY_SEED,
     T_FINAL,
     TABLE2_ROW,
     _configs,
@@ -121,9 +123,8 @@ def paper_files(runs: int = 100, seed: int = 3,
                         slow_tau_s=1.0 / abs(slow[0]) if slow[0] else None)
     verdicts.update(v)
     say(f"Table 3b ({survey_count} Monterey transects)")
-    survey_len, survey_seed = 600.0, 5
-    t3b, md3b, v = survey_table(_survey(cfgs, ds, survey_count, survey_len, survey_seed),
-                                survey_len, survey_seed,
+    t3b, md3b, v = survey_table(_survey(cfgs, ds, survey_count, SURVEY_LENGTH_M, SURVEY_SEED),
+                                SURVEY_LENGTH_M, SURVEY_SEED,
                                 {label: labels[key] for label, (_, key) in ROWS.items()})
     verdicts.update(v)
 

@@ -40,6 +40,14 @@ EXAMPLE_NAMES = ("paper_sinusoid", "paper_real", "real_seabed")
 CONTROLLERS = ("regulator", "simple", "pid")
 T_FINAL = 1000.0
 
+#: Table 3b's random Monterey cuts: their length (m) and the seed they are drawn with,
+#: a report seed (``REPORT_SEEDS[0]`` of ``benchmarks/seeds.py``, which no default was
+#: chosen on; ``tests/test_seed_protocol.py`` checks it is one). Its 16 cuts are the
+#: ones ``python -m benchmarks.sensor_table`` reports for that seed. Before, the
+#: tuning seed 5, the draw the slope tracker's gains were chosen on.
+SURVEY_LENGTH_M = 600.0
+SURVEY_SEED = 1001
+
 #: Rows of Tables 3 and 4: label -> (controller, design key). ``paper`` is
 #: the ``paper_real`` configuration (Table 2 gains), ``placed`` the
 #: ``real_seabed`` one (the same with the seabed observer poles placed at -1,
