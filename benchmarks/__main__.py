@@ -28,9 +28,10 @@ benchmarks.design_timing``), all three in ``--out`` (default
 N = 1 only, a coarse grid sweep, short C runs with gcc only, a 4-run
 Monte Carlo extrapolated to 100 runs, 3 repeats of each CLI start-up and
 the quick safety campaign (33 draws).
-``--readme README.md`` runs nothing: it writes the last full run's table (``OUT/results.md``,
-refused when it is a ``--quick`` run) into the README between :data:`README_BEGIN` and
-:data:`README_END`, so that no figure of the README's Benchmarks section is typed by hand.
+``--readme README.md`` runs nothing: it writes the last full run's table
+(``OUT/results.md``, refused when it is a ``--quick`` run; paths relative to the
+checkout) into the README between :data:`README_BEGIN` and :data:`README_END`, so that
+no figure of the README's Benchmarks section is typed by hand.
 A benchmark that raises becomes a ``CRASHED`` row (with the traceback on
 stderr) and the others still run. Exit status 0 whatever the figures (they
 are reported, not asserted) unless ``--strict`` is given, then 1 if a target
@@ -98,7 +99,8 @@ def update_readme(readme: Path, out_dir: Path) -> None:
         raise ConfigError("--readme", f"{md} not found: run python -m benchmarks first")
     if json.loads(js.read_text(encoding="utf-8")).get("quick"):
         raise ConfigError("--readme", f"{js} is a --quick run")
-    body = md.read_text(encoding="utf-8").split("\n", 1)[1].strip("\n")
+    root = str(Path(__file__).resolve().parents[1]) + "/"
+    body = md.read_text(encoding="utf-8").split("\n", 1)[1].strip("\n").replace(root, "")
     text = readme.read_text(encoding="utf-8")
     a, b = text.find(README_BEGIN), text.find(README_END)
     if a < 0 or b < a:

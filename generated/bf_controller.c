@@ -1397,7 +1397,7 @@ static void bf_capture(const bf_controller *c, const bf_real *x, bf_real tv[3])
 static int bf_back(bf_controller *c, uint32_t flags, int reinit, int kf, int pitch_ok,
                    bf_real pitch, bf_real *u_ref, bf_real *q_ref)
 {
-    bf_real shift, pz, ez, ez_raw, q, u, th, sth, cth, up, lo, zf;
+    bf_real shift, pz, ez, q, u, th, sth, cth, up, lo, zf;
     bf_real tv[3];
     int clamped;
     size_t i, j;
@@ -1492,7 +1492,6 @@ static int bf_back(bf_controller *c, uint32_t flags, int reinit, int kf, int pit
     }
     /* bounded depth error: the regulator is untouched within +/- BF_E_MAX */
     ez = c->eta1[0] - pz;
-    ez_raw = ez;
     if (ez > BF_E_MAX) {
         ez = BF_E_MAX;
         flags |= BF_FLAG_DEPTH_ERROR_BOUNDED;
@@ -1541,7 +1540,7 @@ static int bf_back(bf_controller *c, uint32_t flags, int reinit, int kf, int pit
             sl = sl + bf_Omega[i] * c->eta2[2 + 2 * i];
         }
         gam = (sl < BF_R(0.0)) ? BF_ATAN(sl) : BF_R(0.0);
-        xr = (BF_H_D - ez_raw) / BF_RANGE_MAX;
+        xr = (BF_H_D - (c->eta1[0] - pz)) / BF_RANGE_MAX;
         if (xr > BF_R(0.0) && xr < BF_R(1.0)) {
             bf_real acc = BF_ATAN2(BF_SQRT(BF_R(1.0) - xr * xr), xr);
             bf_real thl = (BF_KEEP_M - gam) - BF_MOUNT - BF_HALF_BEAM - acc;

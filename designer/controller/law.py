@@ -107,7 +107,6 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
                 pz, pw, pth, alpha = c.z_s_hold, 0.0, 0.0, 0.0
     K = c.K
     ez = eta1[0] - pz
-    ez_raw = ez
     if ez > c.e_max:
         ez = c.e_max
         flags |= fl["DEPTH_ERROR_BOUNDED"]
@@ -142,7 +141,7 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
         for i, om in enumerate(c.Omega):
             sl = sl + om * eta2[2 + 2 * i]
         gam = math.atan(sl) if sl < 0.0 else 0.0  # a falling seabed is not credited
-        xr = (c.h_d - ez_raw) / c.r_max
+        xr = (c.h_d - (eta1[0] - pz)) / c.r_max
         if 0.0 < xr < 1.0:
             acc = math.atan2(math.sqrt(1.0 - xr * xr), xr)
             thl = (c.r_keep - gam) - c.r_mount - c.r_half - acc
