@@ -70,7 +70,7 @@ class Parameter:
     kind : Kind
         See :class:`Kind`.
     c_name : str
-        The C macro it becomes (empty: none of its own).
+        The C macro it becomes (empty: none of its own; several: comma-separated).
     value : float or None
         The value, for a :attr:`Kind.CONSTANT` only.
     range_note : str
@@ -86,6 +86,11 @@ class Parameter:
     c_name: str = ""
     value: float | None = None
     range_note: str = ""
+
+    @property
+    def c_names(self) -> tuple[str, ...]:
+        """The C macros it becomes (:attr:`c_name` split at the commas)."""
+        return tuple(n.strip() for n in self.c_name.split(",") if n.strip())
 
     @property
     def default(self) -> Any:
@@ -162,8 +167,11 @@ PARAMETERS: tuple[Parameter, ...] = (
        "discretisation of the regulator equations (none: orbit for N = 1, else chebyshev)",
        "tests/test_design_core.py::test_residual_falls_with_grid", note="orbit needs N = 1"),
     _c("collocation.half_width", "m", "> 0", "half-width of the collocation box over the "
-       "oscillating exo-states (none: box_margin x amplitude)",
-       "tests/test_codegen.py::test_reference_table_equals_regulator_table", "BF_TAB_R",
+       "oscillating exo-states (none: box_margin x amplitude); a harmonic of at most this "
+       "amplitude stays in the box at every phase, so bf_step_range projects a larger "
+       "harmonic estimate onto it, the depth below kept (docs/seabed-model.md)",
+       "tests/test_codegen.py::test_reference_table_equals_regulator_table",
+       "BF_TAB_R, BF_AMP_MAX",
        note=">= exo.amplitude"),
     _c("collocation.box_margin", "-", "> 0", "box half-width over exo.amplitude when "
        "half_width is not given", "tests/test_seabed_analysis.py::test_sinusoid_candidates"),
@@ -430,7 +438,7 @@ def c_comment(c_name: str) -> str:
     ValueError
         If the text would end a C comment.
     """
-    rows = [p for p in PARAMETERS if p.c_name == c_name]
+    rows = [p for p in PARAMETERS if c_name in p.c_names]
     if not rows:
         raise KeyError(f"{c_name} is in no row of the parameter table")
     text = "; ".join(f"from {p.name} ({p.unit}): {p.meaning}" for p in rows)
@@ -441,7 +449,7 @@ def c_comment(c_name: str) -> str:
 
 def c_comments() -> dict[str, str]:
     """:func:`c_comment` of every C name of the table, for the templates (plain data)."""
-    return {name: c_comment(name) for name in sorted({p.c_name for p in PARAMETERS if p.c_name})}
+    return {name: c_comment(name) for name in sorted({n for p in PARAMETERS for n in p.c_names})}
 
 
 def _fmt(value: Any) -> str:
@@ -489,7 +497,7 @@ def markdown() -> str:
             rng = p.range
             if p.range_note:
                 rng = f"{rng}; {p.range_note}" if rng else p.range_note
-            c = f"`{p.c_name}`" if p.c_name else ""
+            c = ", ".join(f"`{n}`" for n in p.c_names)
             default = ("the preset's" if p.name.startswith("sensor.") and p.default is None
                        else _fmt(p.default))
             cells = [f"`{p.name}`", p.unit, rng, default, p.meaning, c, f"`{p.test}`"]

@@ -227,7 +227,7 @@ class ReferenceController:
         self.trk_p = [0.0, 0.0, 0.0]
         self.trk_corr = [0.0, 0.0]
         self.nu_last = 0.0
-        self.spread_max = int(r["spread_max"])
+        self.spread_max, self.amp_max = int(r["spread_max"]), float(r["amp_max"])
         cl = p["clearance"]
         self.clr_m = float(cl["clearance_m"])
         self.clr_theta0 = float(cl["theta0"])

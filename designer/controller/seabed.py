@@ -162,7 +162,8 @@ def p_reset(c: ReferenceController) -> None:
 
 
 def spread(c: ReferenceController) -> None:
-    """One period's share of the pending corrections (``bf_spread``)."""
+    """One period's share of the pending corrections, then the harmonics projected onto
+    the design's amplitude (``bf_spread``)."""
     if c.corr_left > 0:
         f = 1.0 / float(c.corr_left)
         for i in range(c.n_xi):
@@ -175,6 +176,22 @@ def spread(c: ReferenceController) -> None:
                 c.trk[i] = c.trk[i] + dx
                 c.trk_corr[i] = c.trk_corr[i] - dx
         c.corr_left -= 1
+    # a harmonic of at most amp_max (the collocation box's half-width) stays in the box at
+    # every phase: a larger estimate is projected back onto it, the depth below and,
+    # where the bound allows, the slope kept (the mean depth takes the difference)
+    am = c.amp_max
+    for i in range(len(c.Omega)):
+        a = c.eta2[1 + 2 * i]
+        b = c.eta2[2 + 2 * i]
+        if a * a + b * b > am * am:
+            if b * b <= am * am:
+                an = math.sqrt(am * am - b * b)
+                an = -an if a < 0.0 else an
+            else:
+                an = 0.0
+                c.eta2[2 + 2 * i] = am if b > 0.0 else -am
+            c.eta2[0] = c.eta2[0] + (a - an)
+            c.eta2[1 + 2 * i] = an
 
 
 def trk_predict(c: ReferenceController) -> None:

@@ -191,6 +191,10 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         # the dive keeps the cone's nearest ray this far inside the range's angle
         # (docs/capture.md): the direction noise's RANGE_KEEP_SIGMAS std
         "keep": constant("RANGE_KEEP_SIGMAS") * sigma_pitch,
+        # the collocation box's half-width: a harmonic of at most this amplitude stays
+        # in the box at every phase; a larger estimate is projected back onto it
+        # (bf_spread, docs/seabed-model.md)
+        "amp_max": hw,
         # the slope tracker (the model's slope process, seabed.slope_walk): depth and
         # slope below the vehicle, random walks in the distance travelled
         "tracker": noise.tracker,

@@ -1,0 +1,103 @@
+"""The harmonic bound of ``bf_step_range`` (``bf_spread``; docs/seabed-model.md).
+
+A harmonic of at most the collocation box's half-width (``amp_max``) stays in the box
+at every phase; an estimate beyond it is projected back onto it, keeping the seabed
+depth below the vehicle and, where the bound allows, its slope. Oracles: the
+projection's closed form on seeded random states (the amplitude, the depth and the
+slope it keeps), and the C and the Python twin bit for bit on a sand-wave run where
+the projection acts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import shlex
+
+import numpy as np
+import pytest
+from conftest import needs_cc
+
+from bottomfollow.designer.cli.sim import simulate_inputs
+from bottomfollow.designer.config import default_config
+from bottomfollow.designer.controller.params import controller_params
+from bottomfollow.designer.controller.reference import ReferenceController
+from bottomfollow.designer.design import run_design
+from bottomfollow.designer.sim import simulate
+
+#: 12 m sand waves under ``real_seabed``'s one harmonic over 100 m: before the bound
+#: the fitted harmonic reached 8-21 m and the estimate a few metres ahead was metres
+#: too deep; the campaign's run of this draw (``--t-final 260``, whose noise draws
+#: differ) touched the seabed (-3.12 m at 245 s), with the bound its lowest is 0.48 m.
+SANDWAVES = ("real_seabed --seabed family:sandwaves:depth=60,length=200,spacing=0.25,"
+             "wavelength=12.2132,amplitude=1.2175,seed=716460 --sensor imagenex852 "
+             "--t-final 240 --seed 1151356523 --altitude0 25.72 --pitch0 17.4 --ping-rate 1 "
+             "--current -0.0111 --no-ahrs --latency 0.5 --outliers 0.03 --outlier-size 10")
+
+
+def _depth_slope(c: ReferenceController) -> tuple[float, float]:
+    """Seabed depth (m) and slope (-) below the vehicle from ``eta2``."""
+    e = c.eta2
+    depth = e[0] + sum(e[1 + 2 * i] for i in range(len(c.Omega)))
+    slope = sum(om * e[2 + 2 * i] for i, om in enumerate(c.Omega))
+    return depth, slope
+
+
+def test_projection_closed_form() -> None:
+    """Seeded random exo-states: within the bound untouched; beyond it the amplitude is
+    ``amp_max``, the depth below kept, the slope kept when ``|b| <= amp_max`` (else
+    ``b = +/-amp_max`` and ``a = 0``)."""
+    c = ReferenceController(controller_params(run_design(default_config())))
+    am = c.amp_max
+    assert am == pytest.approx(float(default_config().collocation.half_width))
+    rng = np.random.default_rng(20261222)
+    kinds = {"inside": 0, "slope kept": 0, "slope clipped": 0}
+    for _ in range(300):
+        c.corr_left = 0
+        c.eta2 = [float(v) for v in rng.normal(0.0, 1.2 * am, c.n_xi)]
+        before = list(c.eta2)
+        depth0, slope0 = _depth_slope(c)
+        c._spread()
+        depth1, slope1 = _depth_slope(c)
+        assert depth1 == pytest.approx(depth0, abs=1e-9)
+        for i in range(len(c.Omega)):
+            a0, b0 = before[1 + 2 * i], before[2 + 2 * i]
+            a1, b1 = c.eta2[1 + 2 * i], c.eta2[2 + 2 * i]
+            if math.hypot(a0, b0) <= am:
+                assert (a1, b1) == (a0, b0)
+                kinds["inside"] += 1
+            elif abs(b0) <= am:
+                assert math.hypot(a1, b1) == pytest.approx(am, rel=1e-12)
+                assert b1 == b0 and a1 * a0 >= 0.0
+                kinds["slope kept"] += 1
+            else:
+                assert (a1, b1) == (0.0, math.copysign(am, b0))
+                kinds["slope clipped"] += 1
+        if all(abs(before[2 + 2 * i]) <= am for i in range(len(c.Omega))):
+            assert slope1 == pytest.approx(slope0, abs=1e-12)
+    assert min(kinds.values()) > 10, kinds
+
+
+@needs_cc
+def test_projection_acts_and_c_equals_python(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The sand-wave run: the projection acts (counted in the Python twin) and the two
+    back ends' logs agree bit for bit (double)."""
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(SANDWAVES), {})
+    d = run_design(cfg)
+    am = float(controller_params(d)["range"]["amp_max"])
+    acted = []
+    orig = ReferenceController._spread
+
+    def counting(c: ReferenceController) -> None:
+        orig(c)
+        big = any(math.hypot(c.eta2[1 + 2 * i], c.eta2[2 + 2 * i]) >= am * (1 - 1e-12)
+                  for i in range(len(c.Omega)))
+        acted.append(big)
+
+    monkeypatch.setattr(ReferenceController, "_spread", counting)
+    o = dataclasses.replace(opts, log_dt=cfg.sampling.dt_control)
+    py = simulate(cfg, sb, "regulator", o, design=d, backend="python")
+    c = simulate(cfg, sb, "regulator", o, design=d, backend="c")
+    assert sum(acted) > 0
+    for col in ("theta", "q_ref", "z_s_est", "flags"):
+        assert np.array_equal(c.log[col], py.log[col]), col
