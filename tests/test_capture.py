@@ -182,3 +182,22 @@ def test_dive_bound_c_and_python_agree() -> None:
                                                        ["PITCH_ENVELOPE"]))
     for col in ("theta", "q_ref", "z_s_est"):
         assert np.array_equal(c.log[col], py.log[col]), col
+
+
+#: The paper's sinusoid after a flat lead: its seabed model has no process noise, so over
+#: the lead the covariance collapsed on "no harmonic" and the estimate never learnt the
+#: sinusoid (before: e_ss_inf 2.6 m, lowest altitude 1.89 m < clearance_m).
+FLAT_START = ("paper_sinusoid --seabed family:sinusoid_flat_start:depth=48,length=400,"
+              "spacing=0.25,lead=35.8078 --sensor imagenex852 --t-final 300 --seed 1 "
+              "--altitude0 5 --pitch0 0")
+
+
+@needs_cc
+def test_sinusoid_after_a_flat_lead_is_learnt_and_keeps_clearance() -> None:
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(FLAT_START), {})
+    d = run_design(cfg)
+    r = simulate(cfg, sb, "regulator", opts, design=d, backend="c")
+    assert not r.metrics["contact"], r.metrics
+    assert r.metrics["altitude_min"] >= float(d.clearance["clearance_m"]), r.metrics
+    # learnt: well inside the gate (before the model test it stayed 2.6 m off)
+    assert r.metrics["e_ss_inf"] < 0.5 * float(cfg.safety.gate_m), r.metrics

@@ -482,7 +482,8 @@ def _compare_sequence(design: Design, builds: Builds, n: int, seed: int, jump: f
     seen = 0
     for real in REALS:
         seen |= int(np.bitwise_or.reduce(ref[real][0][:, 2].astype(int)))
-    expected = set(FLAGS) - {"REINIT", "BAD_ARGUMENT", "OUTPUT_GUARD"} - exclude
+    # MODEL_RESET is bf_step_range's (the seabed model test; tests/test_range.py)
+    expected = set(FLAGS) - {"REINIT", "BAD_ARGUMENT", "OUTPUT_GUARD", "MODEL_RESET"} - exclude
     assert {n for n in expected if seen & FLAGS[n]} == expected, hex(seen)
     errs: dict[str, float] = {}
     for cc in compilers:

@@ -45,6 +45,10 @@ def designs() -> dict[str, Design]:
         "ping2": _design(Sensor(preset="ping2"), "rng_ping2"),
         "psa916_noahrs": _design(Sensor(preset="psa916", ahrs=False, mount_deg=10.0),
                                  "rng_psa916"),
+        # no roughness in the seabed model: every gated echo is an independent one
+        "imagenex852_smooth": run_design(dataclasses.replace(
+            default_config(), name="rng_smooth", sensor=Sensor(preset="imagenex852"),
+            seabed=dataclasses.replace(default_config().seabed, roughness_c=0.0))),
     }
 
 
@@ -491,3 +495,144 @@ def test_vertical_beam_estimate_below_on_a_ramp() -> None:
     """The same ramp seen below the vehicle (0 deg): the estimate lags by a centimetre."""
     ref, _placed, _pings, x_end = _fly_plane(0.0, 0.08, 600.0)
     assert abs(ref.seabed_estimate() - (25.0 + 0.08 * x_end)) <= 0.03
+
+
+# ------------------------------------------------- the seabed model test (model rejection)
+
+MODEL_RESET = 1 << 15
+
+
+def test_model_run_follows_from_the_stated_confidence() -> None:
+    """``BF_MODEL_RUN`` is the least ``n`` with ``OUTLIER_RATE_MAX^n <= 1 -
+    MODEL_CONFIDENCE`` (numpy, not the design's formula), and reaches the C."""
+    from bottomfollow.designer.config.parameters import constant
+    from bottomfollow.designer.controller.params import model_test_params
+
+    conf, rate = constant("MODEL_CONFIDENCE"), constant("OUTLIER_RATE_MAX")
+    n = np.arange(1, 50)
+    want = int(n[np.power(rate, n) <= 1.0 - conf][0])
+    assert model_test_params()["run"] == want
+    assert rate ** want <= 1.0 - conf < rate ** (want - 1)
+    c_src = (Path(__file__).resolve().parents[1] / "generated" / "bf_controller.c").read_text()
+    assert f"#define BF_MODEL_RUN {want}u" in c_src
+
+
+def _level_run(design: Design, ranges: list[float], depth: float = 40.0
+               ) -> tuple[ReferenceController, list[int], list[float]]:
+    """Level flight (pitch 0) with one echo every ``spread`` periods, range ``ranges[i]``
+    at the ``i``-th ping; returns the controller, the flags of each ping and the seabed
+    estimate after it."""
+    p = controller_params(design)
+    ref = ReferenceController(p)
+    n_ping = int(p["range"]["spread"])
+    ref.init_range(depth, ranges[0], 0.0)
+    flags, est = [], []
+    for r in ranges:
+        for k in range(n_ping):
+            out = ref.step_range(depth, r, int(k == 0), 0.0)
+            if k == 0:
+                flags.append(out[2])
+                est.append(ref.seabed_estimate())
+    return ref, flags, est
+
+
+def test_agreeing_gated_echoes_reseed_the_estimator(designs: dict[str, Design]) -> None:
+    """A seabed that steps 6 m up (more than the gate) under a settled estimate: the first
+    ``BF_MODEL_RUN - 1`` echoes are gated, the next re-seeds the estimate on the echo, with
+    ``P = P0`` and the flag; afterwards the estimate follows the new seabed (a seabed
+    model without roughness: each gated echo is independent evidence)."""
+    d = designs["imagenex852_smooth"]
+    assert controller_params(d)["range"]["rough_len"] == 0.0
+    p = controller_params(d)
+    run = int(p["model"]["run"])
+    ranges = [8.0] * 300 + [2.0] * 60
+    ref, flags, est = _level_run(d, ranges)
+    after = flags[300:]
+    gated = [bool(f & (1 << 10)) for f in after]
+    reset = [bool(f & MODEL_RESET) for f in after]
+    assert gated[: run] == [True] * run and reset.index(True) == run - 1
+    assert not any(reset[:run - 1]) and not any(reset[run:])
+    assert not any(f & MODEL_RESET for f in flags[:300])
+    assert est[300 + run - 1] == pytest.approx(42.0, abs=1e-9)  # flat at the echo
+    assert ref.seabed_estimate() == pytest.approx(42.0, abs=0.05)
+    # the old behaviour (the gate's bypass after gate_max_reject) would take
+    # gate_max_reject + 1 pings; the model test acts first
+    assert run <= d.cfg.safety.gate_max_reject
+
+
+def test_correlated_echoes_count_as_fewer() -> None:
+    """The model test's count against its closed form (an independent numpy sum): ``m``
+    agreeing gated echoes every ``k`` periods are ``1 + (m - 1) (1 - a) / (1 + a)``
+    independent ones, ``a = exp(-V_d dt k / L)``; the rule fires at the first ``m`` where
+    that reaches ``BF_MODEL_RUN``; without roughness, at ``m = BF_MODEL_RUN``."""
+    for rough_len, k in ((1.85, 20), (1.85, 100), (0.5, 10), (0.0, 20)):
+        c = ReferenceController(controller_params(run_design(default_config())))
+        c.rough_len = rough_len
+        a = math.exp(-c.V_d * c.dt * k / rough_len) if rough_len > 0.0 else 0.0
+        m = np.arange(1, 400)
+        want = int(m[np.argmax(1.0 + (m - 1) * (1.0 - a) / (1.0 + a) >= c.model_run - 1e-12)])
+        c.run_n = 0
+        fired = None
+        for i in range(1, 400):
+            c.alt_age_steps = 7 + k * i
+            if c._model_test(-1.0 - 1e-3 * (i % 3), 0.5):
+                fired = i
+                break
+        assert fired == want, (rough_len, k, fired, want)
+        assert (fired == c.model_run) == (rough_len == 0.0)
+    # an echo of the other sign, or further from the last than the gate, starts a new run
+    c.run_n, c.run_nu = 2, -1.0
+    c._model_test(1.0, 0.5)
+    assert c.run_n == 1
+    c._model_test(1.6, 0.5)
+    assert c.run_n == 1
+
+
+def test_outliers_do_not_reject_the_model(designs: dict[str, Design]) -> None:
+    """Outliers, single or in pairs, of either sign and of sizes that disagree, over a
+    flat seabed: gated, never a re-seed (a run needs ``BF_MODEL_RUN`` agreeing echoes)."""
+    d = designs["imagenex852_smooth"]
+    run = int(controller_params(d)["model"]["run"])
+    assert run >= 3  # pairs of agreeing outliers must not be enough
+    g = np.random.default_rng(7)
+    ranges = [8.0] * 200
+    for i in range(200, 1400, 12):
+        size = float(g.uniform(3.0, 8.0))
+        ranges += [8.0 - size, 8.0 - size + 0.05] if i % 24 == 8 else [8.0 - size]
+        ranges += [8.0 + 0.02 * g.standard_normal() for _ in range(10)]
+        # two of opposite sign in a row, and two of the same sign that disagree in size
+        ranges += [3.0, 13.0, 8.0, 12.0, 17.0, 8.0]
+    ref, flags, _ = _level_run(d, ranges + [8.0] * 20)
+    assert sum(bool(f & (1 << 10)) for f in flags) > 300
+    assert not any(f & MODEL_RESET for f in flags)
+    assert ref.seabed_estimate() == pytest.approx(48.0, abs=0.05)
+
+
+@pytest.mark.parametrize("which", ["imagenex852_smooth", "imagenex852"])
+def test_c_equals_python_bitwise_through_model_resets(which: str, designs: dict[str, Design],
+                                                       builds: Builds) -> None:
+    """C (double) and the Python twin agree bit for bit over steps of the seabed that
+    reject the model (without roughness; with it the correlated count and the gate's
+    bypass), with noise, outliers and pitch."""
+    design = designs[which]
+    params = controller_params(design)
+    g = np.random.default_rng(11)
+    seq = []
+    for k in range(8000):
+        base = 8.0 if (k // 1500) % 2 == 0 else 3.5  # the seabed steps 4.5 m, up and down
+        r = base + 0.05 * g.standard_normal()
+        if g.uniform() < 0.03:
+            r = r - 5.0 * g.uniform()
+        seq.append((40.0 + 0.01 * g.standard_normal(), r, int(k % 10 == 0),
+                    0.05 * math.sin(0.01 * k)))
+    ref = ReferenceController(params)
+    ref.init_range(*seq[0][:2], seq[0][3])
+    out_p = np.array([ref.step_range(*s) for s in seq])
+    assert np.any(out_p[:, 2].astype(int) & MODEL_RESET) == (which == "imagenex852_smooth")
+    c = builds.controller(design, "double", "gcc")
+    c.init_range(seq[0][0], seq[0][1], seq[0][3])
+    out_c = np.array([c.step_range(*s) for s in seq])
+    assert np.array_equal(out_c, out_p)
+    for key, val in ref.snapshot().items():
+        assert np.array_equal(np.asarray(c.snapshot()[key], dtype=float),
+                              np.asarray(val, dtype=float)), key

@@ -400,6 +400,14 @@ PARAMETERS: tuple[Parameter, ...] = (
        "harmonic estimate that is noise alone passes at most half the table's feed-forward "
        "in this fraction of the periods (BF_CAPTURE_K2 = chi2 quantile(2N) / 2N)",
        "BF_CAPTURE_K2"),
+    _k("MODEL_CONFIDENCE", 0.999, "-", "(0, 1)", "the seabed model's consistency test "
+       "(docs/seabed-model.md, 'Model rejection'): the model is rejected, and the estimator "
+       "re-seeded on the echoes, only where outliers would look as the echoes do with a "
+       "probability below 1 - this", "BF_MODEL_RUN"),
+    _k("OUTLIER_RATE_MAX", 0.1, "-", "(0, 1)", "largest fraction of echoes that are "
+       "outliers the consistency test covers: BF_MODEL_RUN gated echoes in a row that agree "
+       "are outliers with a probability below this^BF_MODEL_RUN <= 1 - MODEL_CONFIDENCE "
+       "(the campaign flies 0.03)", "BF_MODEL_RUN"),
 )
 
 

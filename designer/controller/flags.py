@@ -27,6 +27,7 @@ FLAGS: dict[str, int] = {
     "ALT_FLOOR": 1 << 12,
     "OUTPUT_GUARD": 1 << 13,
     "CLEARANCE": 1 << 14,
+    "MODEL_RESET": 1 << 15,
 }
 
 #: One-line meaning of each flag (emitted beside the C ``#define``).
@@ -48,6 +49,9 @@ FLAG_DOCS: dict[str, str] = {
     "OUTPUT_GUARD": "the final guard replaced a non-finite u_ref or q_ref (NaN reached the law)",
     "CLEARANCE": ("the clearance layer raised q_ref: a pull-up started now would come within "
                   "its band of clearance_m (docs/clearance.md)"),
+    "MODEL_RESET": ("bf_step_range: echoes gated in a row agreed with each other, not with "
+                    "the seabed model: the estimator re-seeded on the last "
+                    "(docs/seabed-model.md, Model rejection)"),
 }
 
 

@@ -57,6 +57,12 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
     ("trk_corr", "bf_real", 2, "bf_step_range: its correction still to apply (m, -)"),
     ("nu_last", "bf_real", None,
      "bf_step_range: innovation of the last echo the filter took (m; < 0: shallower)"),
+    ("run_nu", "bf_real", None,
+     "bf_step_range: innovation of the last gated echo of the current run (m)"),
+    ("run_age0", "uint32_t", None,
+     "bf_step_range: alt_age_steps at the run's first gated echo (the model test)"),
+    ("run_n", "uint32_t", None,
+     "bf_step_range: gated echoes in a row whose innovations agree (the model test)"),
     ("q_cmd", "bf_real", None,
      "bf_step_range: the law's command q_r - K_theta eta_theta, low-passed at the autopilot "
      "bandwidth lambda_q (rad/s)"),
@@ -118,6 +124,21 @@ def capture_params(cfg: Any, N: int, dt: float) -> dict[str, float]:
     k2 = chi2_even_quantile(constant("CAPTURE_CONFIDENCE"), int(N)) / dof
     a = float(cfg.autopilot.lambda_q) * dt
     return {"k2": k2, "cmd_a": a / (1.0 + a)}
+
+
+def model_test_params() -> dict[str, int]:
+    """The seabed model's consistency test (docs/seabed-model.md, "Model rejection").
+
+    ``run``: echoes gated in a row whose innovations agree with each other (the same
+    sign, differing by no more than the gate) after which they are taken as the seabed,
+    not as outliers, and the estimator is re-seeded on the last: the least ``n`` with
+    ``OUTLIER_RATE_MAX^n <= 1 - MODEL_CONFIDENCE`` (the probability that ``n``
+    independent outliers come in a row, before asking them to agree). Echoes the
+    roughness correlates count as fewer independent ones (``bf_model_test``).
+    """
+    conf = constant("MODEL_CONFIDENCE")
+    rate = constant("OUTLIER_RATE_MAX")
+    return {"run": max(1, int(math.ceil(math.log(1.0 - conf) / math.log(rate) - 1e-9)))}
 
 
 def _floats(a: Any) -> Any:
@@ -306,6 +327,7 @@ def controller_params(design: Any) -> dict[str, Any]:
         "range": rng,
         "clearance": clr,
         "capture": capture_params(cfg, N, dt),
+        "model": model_test_params(),
         "flags": dict(FLAGS),
         "flag_docs": dict(FLAG_DOCS),
         "c_docs": c_comments(),

@@ -77,7 +77,9 @@ a valid range (finite, ``0 < r < range_max``) is dated back by
 its latency, placed at ``d`` ahead and depth ``z_p + r cos(phi)``
 (:mod:`bottomfollow.designer.design.range_observer`), gated at
 ``max(gate_m, gate_sigmas sqrt(s))`` and used in a Kalman update whose correction
-is spread over the interval since the last accepted sample; the altitude floor acts on
+is spread over the interval since the last accepted sample; ``BF_MODEL_RUN`` echoes
+gated in a row that agree with each other re-seed the estimator on the last (the model
+test, docs/seabed-model.md); the altitude floor acts on
 ``F eta2`` less ``floor_sigmas`` standard deviations; the clearance barrier
 (:mod:`.safety`) ends the law of both paths.
 """
@@ -152,6 +154,7 @@ class ReferenceController:
     _kf_update = seabed.kf_update
     _p_reset = seabed.p_reset
     _spread = seabed.spread
+    _model_test = seabed.model_test
     _trk_predict = seabed.trk_predict
     _trk_update = seabed.trk_update
     _reseed = seabed.reseed
@@ -243,6 +246,12 @@ class ReferenceController:
         self.clr_lat = float(cl["latency_margin_s"])
         self.clr_gain = float(cl["gain"])
         cap = p["capture"]
+        mt = p["model"]
+        self.model_run = int(mt["run"])
+        self.run_n = 0
+        self.run_nu = 0.0
+        self.run_age0 = 0
+        self.rough_len = float(r["rough_len"])
         self.cap_k2 = float(cap["k2"])
         self.cmd_a = float(cap["cmd_a"])
         self.q_cmd = 0.0
@@ -323,6 +332,9 @@ class ReferenceController:
             "trk_p": list(self.trk_p),
             "trk_corr": list(self.trk_corr),
             "nu_last": self.nu_last,
+            "run_nu": self.run_nu,
+            "run_n": self.run_n,
+            "run_age0": self.run_age0,
             "q_cmd": self.q_cmd,
         }
 
@@ -354,6 +366,9 @@ class ReferenceController:
         self.trk_p = [float(v) for v in snap["trk_p"]]
         self.trk_corr = [float(v) for v in snap["trk_corr"]]
         self.nu_last = float(snap["nu_last"])
+        self.run_nu = float(snap["run_nu"])
+        self.run_n = int(snap["run_n"])
+        self.run_age0 = int(snap["run_age0"])
         self.q_cmd = float(snap["q_cmd"])
         if len(self.trk) != 2 or len(self.trk_p) != 3 or len(self.trk_corr) != 2:
             raise ValueError("snapshot has the wrong slope-tracker dimensions")
@@ -578,7 +593,12 @@ class ReferenceController:
             in_outage = self.alt_age_steps > self.outage_steps
             if self._gate(abs(nu), gate):
                 flags |= fl["ALT_OUTLIER"]
+                if self._model_test(nu, gate):
+                    self._reseed(zpt)
+                    self._accept(zpt)
+                    flags |= fl["MODEL_RESET"]
             else:
+                self.run_n = 0
                 if in_outage:
                     self._reseed(zpt)
                 elif not reinit:

@@ -159,6 +159,9 @@ def p_reset(c: ReferenceController) -> None:
     c.trk_p = [c.trk_p0[0], 0.0, c.trk_p0[1]]
     c.trk_corr = [0.0, 0.0]
     c.nu_last = 0.0
+    c.run_n = 0  # the model test's run
+    c.run_age0 = 0
+    c.run_nu = 0.0
 
 
 def spread(c: ReferenceController) -> None:
@@ -192,6 +195,30 @@ def spread(c: ReferenceController) -> None:
                 c.eta2[2 + 2 * i] = am if b > 0.0 else -am
             c.eta2[0] = c.eta2[0] + (a - an)
             c.eta2[1 + 2 * i] = an
+
+
+def model_test(c: ReferenceController, nu: float, gate: float) -> bool:
+    """The seabed model test (``bf_model_test``; docs/seabed-model.md, "Model rejection"):
+    a gated echo of innovation ``nu`` (m) extends the run when it agrees with the run's
+    last (the same sign, within ``gate``, m); True when the run's independent echoes,
+    ``1 + (m - 1) (1 - a) / (1 + a)`` with ``a = exp(-ds / L)`` over its mean spacing,
+    reach ``model_run``."""
+    if c.run_n > 0 and nu * c.run_nu > 0.0 and abs(nu - c.run_nu) <= gate:
+        c.run_n += 1
+    else:
+        c.run_n = 1
+        c.run_age0 = c.alt_age_steps
+    c.run_nu = nu
+    n = 1.0
+    if c.run_n > 1:
+        m1 = float(c.run_n - 1)
+        if c.rough_len > 0.0:
+            a = math.exp(-((c.V_d * c.dt * float(c.alt_age_steps - c.run_age0))
+                           / (m1 * c.rough_len)))
+            n = 1.0 + m1 * ((1.0 - a) / (1.0 + a))
+        else:
+            n = 1.0 + m1
+    return n >= float(c.model_run)
 
 
 def trk_predict(c: ReferenceController) -> None:
@@ -230,5 +257,7 @@ def trk_update(c: ReferenceController, d: float, z: float, r2: float) -> None:
 
 
 def reseed(c: ReferenceController, zpt: float) -> None:
+    """The seabed as flat at the echo ``zpt`` (m, rel. ``z_ref``), ``P = P0`` (``bf_reseed``)."""
     c.eta2 = [zpt] + [0.0] * (c.n_xi - 1)
     c._p_reset()
+
