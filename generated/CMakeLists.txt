@@ -2,7 +2,7 @@
 # Template: CMakeLists.txt.jinja (bottomfollow 0.1.0)
 # Design: config "paper_real", N = 1, method orbit, table 8 radii x 22 phases
 # Controller parameters SHA-256: 0d570832e822a4082e13ba2900b4fd0cf7a15e3b13cc008a7499bb8a5c51797b
-# Build id: 957f70e93d44c276c59ab02bdd38721b0d03ee693a6c794b2cdecc10f9605d8e
+# Build id: 7baf7fd371f2ef988a32d4cd112c494de88ce1613873c2d8b6b911a0c188c996
 # Static library target `bf_controller` (C99, links libm). Usable stand-alone
 # or from a parent project with add_subdirectory(<this folder>).
 # -DBF_REAL_FLOAT=ON builds the single-precision variant (bf_real = float).

@@ -3,7 +3,7 @@
  * Template: bf_controller.c.jinja (bottomfollow 0.1.0)
  * Design: config "paper_real", N = 1, method orbit, table 8 radii x 22 phases
  * Controller parameters SHA-256: 0d570832e822a4082e13ba2900b4fd0cf7a15e3b13cc008a7499bb8a5c51797b
- * Build id: 957f70e93d44c276c59ab02bdd38721b0d03ee693a6c794b2cdecc10f9605d8e
+ * Build id: 7baf7fd371f2ef988a32d4cd112c494de88ce1613873c2d8b6b911a0c188c996
  */
 /*
  * Discrete-time bottom-following output regulator, one call per BF_DT, with
@@ -97,7 +97,7 @@ static const bf_real bf_dtM2S[BF_N_XI][BF_N_XI] = {
 #define BF_GATE_SIGMAS BF_R(5.0)  /* from range_observer.gate_sigmas (-): innovation gate in innovation std (with safety.gate_m) */
 #define BF_P_MIN BF_R(1.0000000000000001e-09)  /* from P_MIN (m^2): floor of the Kalman covariance's diagonal: keeps it positive in single precision (float's epsilon on a 1-m^2 variance is 1e-7) */
 #define BF_SPREAD_MAX 100u  /* from SLOWEST_PING_HZ (Hz): slowest ping rate the estimator covers (issue 19: 1 to 20 Hz): a correction is spread over at most 1 / (this dt) control periods */
-#define BF_MODEL_RUN 3u  /* from MODEL_CONFIDENCE (-): the seabed model's consistency test (docs/seabed-model.md, 'Model rejection'): the model is rejected, and the estimator re-seeded on the echoes, only where outliers would look as the echoes do with a probability below 1 - this; from OUTLIER_RATE_MAX (-): largest fraction of echoes that are outliers the consistency test covers: BF_MODEL_RUN gated echoes in a row that agree are outliers with a probability below this^BF_MODEL_RUN <= 1 - MODEL_CONFIDENCE (the campaign flies 0.03) */
+#define BF_MODEL_RUN 3u  /* from MODEL_CONFIDENCE (-): the seabed model's consistency test (docs/seabed-model.md, 'Model rejection'): the model is rejected, and the estimator re-seeded on the echoes, only where outliers would look as the echoes do with a probability below 1 - this; from OUTLIER_RATE_MAX (-): largest fraction of echoes that are outliers the consistency test covers: gated echoes in a row that agree and carry BF_MODEL_RUN independent ones (the roughness's correlation counted, BF_ROUGH_L) are outliers with a probability below this^BF_MODEL_RUN <= 1 - MODEL_CONFIDENCE (the campaign flies 0.03) */
 #define BF_ROUGH 1  /* the seabed model has roughness ([seabed] roughness_c > 0) */
 #define BF_ROUGH_L BF_R(1.8515298625466345)  /* the roughness's correlation length L = 1 / k_lo (m; docs/seabed-model.md) */
 #define BF_SIGMA_PITCH BF_R(0.034906585039886591)  /* from sensor.pitch_noise_deg (deg): AHRS pitch noise (std); with the bias, a floor of the direction noise; from sensor.pitch_bias_deg (deg): AHRS pitch bias; with the noise, a floor of the direction noise; from range_observer.pitch_sigma_deg (deg): std of the direction the echo is placed with, without an AHRS; from range_observer.direction_sigma_deg (deg): the same with an AHRS (the answering-direction model's error) */

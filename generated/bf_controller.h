@@ -3,7 +3,7 @@
  * Template: bf_controller.h.jinja (bottomfollow 0.1.0)
  * Design: config "paper_real", N = 1, method orbit, table 8 radii x 22 phases
  * Controller parameters SHA-256: 0d570832e822a4082e13ba2900b4fd0cf7a15e3b13cc008a7499bb8a5c51797b
- * Build id: 957f70e93d44c276c59ab02bdd38721b0d03ee693a6c794b2cdecc10f9605d8e
+ * Build id: 7baf7fd371f2ef988a32d4cd112c494de88ce1613873c2d8b6b911a0c188c996
  */
 #ifndef BF_CONTROLLER_H
 #define BF_CONTROLLER_H
@@ -31,7 +31,7 @@ typedef double bf_real;
 #define BF_PARAMS_SHA256 "0d570832e822a4082e13ba2900b4fd0cf7a15e3b13cc008a7499bb8a5c51797b"
 /* Build id: SHA-256 of the canonical JSON of all the controller parameters,
    the version, the design name and the documentation included. */
-#define BF_BUILD_ID "957f70e93d44c276c59ab02bdd38721b0d03ee693a6c794b2cdecc10f9605d8e"
+#define BF_BUILD_ID "7baf7fd371f2ef988a32d4cd112c494de88ce1613873c2d8b6b911a0c188c996"
 
 #define BF_N_HARMONICS 1  /* from exo.N (-): number of harmonics of the exo-system (Table 2: 1) */
 #define BF_N_XI 3  /* exo-system states 2N+1 */

@@ -405,7 +405,8 @@ PARAMETERS: tuple[Parameter, ...] = (
        "re-seeded on the echoes, only where outliers would look as the echoes do with a "
        "probability below 1 - this", "BF_MODEL_RUN"),
     _k("OUTLIER_RATE_MAX", 0.1, "-", "(0, 1)", "largest fraction of echoes that are "
-       "outliers the consistency test covers: BF_MODEL_RUN gated echoes in a row that agree "
+       "outliers the consistency test covers: gated echoes in a row that agree and carry "
+       "BF_MODEL_RUN independent ones (the roughness's correlation counted, BF_ROUGH_L) "
        "are outliers with a probability below this^BF_MODEL_RUN <= 1 - MODEL_CONFIDENCE "
        "(the campaign flies 0.03)", "BF_MODEL_RUN"),
 )
