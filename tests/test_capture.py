@@ -193,11 +193,17 @@ FLAT_START = ("paper_sinusoid --seabed family:sinusoid_flat_start:depth=48,lengt
 
 
 @needs_cc
-def test_sinusoid_after_a_flat_lead_is_learnt_and_keeps_clearance() -> None:
-    cfg, sb, opts, _ = simulate_inputs(shlex.split(FLAT_START), {})
+@pytest.mark.parametrize("late", ["", " --latency-error 0.8"])
+def test_sinusoid_after_a_flat_lead_is_learnt_and_keeps_clearance(late: str) -> None:
+    """Clean, and with echoes 0.8 s later than the design assumes (issue 19's acceptance
+    case: the model test must not take misdated echoes for a wrong model). Late, the
+    lowest altitude is 1.77 m, below clearance_m (2 m): only no contact and the tracking
+    are asserted there."""
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(FLAT_START + late), {})
     d = run_design(cfg)
     r = simulate(cfg, sb, "regulator", opts, design=d, backend="c")
     assert not r.metrics["contact"], r.metrics
-    assert r.metrics["altitude_min"] >= float(d.clearance["clearance_m"]), r.metrics
+    if not late:
+        assert r.metrics["altitude_min"] >= float(d.clearance["clearance_m"]), r.metrics
     # learnt: well inside the gate (before the model test it stayed 2.6 m off)
     assert r.metrics["e_ss_inf"] < 0.5 * float(cfg.safety.gate_m), r.metrics

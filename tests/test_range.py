@@ -575,17 +575,21 @@ def test_correlated_echoes_count_as_fewer() -> None:
         fired = None
         for i in range(1, 400):
             c.alt_age_steps = 7 + k * i
-            if c._model_test(-1.0 - 1e-3 * (i % 3), 0.5):
+            if c._model_test(-1.0 - 1e-3 * (i % 3), 0.5, 0.2):
                 fired = i
                 break
         assert fired == want, (rough_len, k, fired, want)
         assert (fired == c.model_run) == (rough_len == 0.0)
     # an echo of the other sign, or further from the last than the gate, starts a new run
     c.run_n, c.run_nu = 2, -1.0
-    c._model_test(1.0, 0.5)
+    c._model_test(1.0, 0.5, 0.2)
     assert c.run_n == 1
-    c._model_test(1.6, 0.5)
+    c._model_test(1.6, 0.5, 0.2)
     assert c.run_n == 1
+    # one that its dating error explains (within glat) is no evidence: the run ends
+    c._model_test(1.7, 0.5, 0.2)
+    assert c.run_n == 2
+    assert not c._model_test(1.65, 0.5, 1.7) and c.run_n == 0
 
 
 def test_outliers_do_not_reject_the_model(designs: dict[str, Design]) -> None:

@@ -267,8 +267,10 @@ PARAMETERS: tuple[Parameter, ...] = (
        "tests/test_clearance.py::test_pull_up_over_a_ramp_at_the_slope_bound_keeps_clearance",
        note="in (0, tan limits.theta_max_deg)"),
     _c("safety.latency_margin_s", "s", "[0, 5]", "how far the echo sounder's latency may be "
-       "off the design's while the clearance guarantee holds",
-       "tests/test_clearance.py::test_bad_clearance_config_is_exit_2"),
+       "off the design's while the clearance guarantee holds; the seabed model test takes "
+       "an echo within the gate widened by the dating error this causes (uniform within "
+       "it, std this / sqrt 3) for no evidence against the model",
+       "tests/test_clearance.py::test_bad_clearance_config_is_exit_2", "BF_LAT_SIGMA"),
     # [sensor]: the instrument the design assumes; Kind.SCENARIO: the simulator's only
     _c("sensor.preset", "-", "ideal, imagenex852, ping2 or psa916", "the instrument; every "
        "other [sensor] key, when given, replaces the preset's value",

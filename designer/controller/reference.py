@@ -252,6 +252,7 @@ class ReferenceController:
         self.run_nu = 0.0
         self.run_age0 = 0
         self.rough_len = float(r["rough_len"])
+        self.lat_sigma = float(r["lat_sigma"])
         self.cap_k2 = float(cap["k2"])
         self.cmd_a = float(cap["cmd_a"])
         self.q_cmd = 0.0
@@ -567,6 +568,8 @@ class ReferenceController:
                                   else self.eta2[i])
             sig = self.sigma0 + self.sigma_rel * rng
             gp = rng * (abs(sphi) + abs(sl) * cphi) * self.sigma_pitch
+            gl = (rng * (abs(sphi) + abs(sl) * cphi) * abs(self.q_prev)
+                  + self.V_d * abs(sl)) * self.lat_sigma  # dating error (model test)
             lob = 0.0
             if self.r_lobe > 0.0:
                 for psi in (a - self.r_lobe, a + self.r_lobe):
@@ -593,7 +596,7 @@ class ReferenceController:
             in_outage = self.alt_age_steps > self.outage_steps
             if self._gate(abs(nu), gate):
                 flags |= fl["ALT_OUTLIER"]
-                if self._model_test(nu, gate):
+                if self._model_test(nu, gate, self.gate_sigmas * math.sqrt(s + gl * gl)):
                     self._reseed(zpt)
                     self._accept(zpt)
                     flags |= fl["MODEL_RESET"]

@@ -197,12 +197,16 @@ def spread(c: ReferenceController) -> None:
             c.eta2[1 + 2 * i] = an
 
 
-def model_test(c: ReferenceController, nu: float, gate: float) -> bool:
+def model_test(c: ReferenceController, nu: float, gate: float, glat: float) -> bool:
     """The seabed model test (``bf_model_test``; docs/seabed-model.md, "Model rejection"):
     a gated echo of innovation ``nu`` (m) extends the run when it agrees with the run's
-    last (the same sign, within ``gate``, m); True when the run's independent echoes,
+    last (the same sign, within ``gate``, m); one within ``glat`` (m, the gate widened by
+    the echo's dating error) ends it; True when the run's independent echoes,
     ``1 + (m - 1) (1 - a) / (1 + a)`` with ``a = exp(-ds / L)`` over its mean spacing,
     reach ``model_run``."""
+    if abs(nu) <= glat:
+        c.run_n = 0
+        return False
     if c.run_n > 0 and nu * c.run_nu > 0.0 and abs(nu - c.run_nu) <= gate:
         c.run_n += 1
     else:

@@ -195,6 +195,9 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         # in the box at every phase; a larger estimate is projected back onto it
         # (bf_spread, docs/seabed-model.md)
         "amp_max": hw,
+        # the echo's dating error for the model test: the latency may be off the
+        # design's by up to safety.latency_margin_s, uniform within it (std L / sqrt 3)
+        "lat_sigma": float(cfg.safety.latency_margin_s) / math.sqrt(3.0),
         # the roughness's correlation length (m; 0: no roughness): the model test counts
         # correlated gated echoes as fewer independent ones (docs/seabed-model.md)
         "rough_len": float(noise.roughness_len) if noise.roughness_var > 0.0 else 0.0,
