@@ -640,3 +640,23 @@ def test_c_equals_python_bitwise_through_model_resets(which: str, designs: dict[
     for key, val in ref.snapshot().items():
         assert np.array_equal(np.asarray(c.snapshot()[key], dtype=float),
                               np.asarray(val, dtype=float)), key
+
+
+def test_snapshot_restore_round_trip_and_bad_lengths(designs: dict[str, Design]) -> None:
+    """Every member of ``struct bf_controller`` round-trips through snapshot/restore; a
+    snapshot with an array of the wrong length is refused and nothing is set."""
+    ref = ReferenceController(controller_params(designs["imagenex852"]))
+    ref.init_range(40.0, 8.0, 0.0)
+    for k in range(50):
+        ref.step_range(40.0, 8.0 - 0.01 * k, int(k % 10 == 0), 0.01)
+    snap = ref.snapshot()
+    other = ReferenceController(controller_params(designs["imagenex852"]))
+    other.restore(snap)
+    assert other.snapshot() == snap
+    before = other.snapshot()
+    for key in ("eta2", "P", "hist", "trk_p"):
+        bad = dict(snap, **{key: list(snap[key]) + [0.0]})
+        bad["q_cmd"] = 123.0
+        with pytest.raises(ValueError, match=key):
+            other.restore(bad)
+        assert other.snapshot() == before

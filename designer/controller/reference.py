@@ -92,10 +92,14 @@ from typing import Any
 import numpy as np
 
 from . import law, seabed, vehicle
-from .params import STATE_MEMBERS, controller_params
+from .params import STATE_MEMBERS, controller_params, member_length
 from .table import ReferenceTable
 
 __all__ = ["ReferenceController", "ReferenceTable"]
+
+
+#: :data:`STATE_MEMBERS` whose attribute has another name here.
+_ATTR = {"hist": "hist_buf"}
 
 
 class ReferenceController:
@@ -309,72 +313,34 @@ class ReferenceController:
         return fe + self.z_ref
 
     def snapshot(self) -> dict[str, Any]:
-        """The complete state, keyed like the members of ``struct bf_controller``."""
-        return {
-            "eta1": list(self.eta1),
-            "eta2": list(self.eta2),
-            "z_ref": self.z_ref,
-            "q_prev": self.q_prev,
-            "z_s_hold": self.z_s_hold,
-            "depth_last": self.depth_last,
-            "z_hold": self.z_hold,
-            "alt_age_steps": self.alt_age_steps,
-            "reject_count": self.reject_count,
-            "outage_active": self.outage_active,
-            "P": list(self.P),
-            "hist": list(self.hist_buf),
-            "hist_head": self.hist_head,
-            "corr": list(self.corr),
-            "corr_left": self.corr_left,
-            "spd": self.spd,
-            "p_xs": list(self.p_xs),
-            "p_ss": self.p_ss,
-            "trk": list(self.trk),
-            "trk_p": list(self.trk_p),
-            "trk_corr": list(self.trk_corr),
-            "nu_last": self.nu_last,
-            "run_nu": self.run_nu,
-            "run_n": self.run_n,
-            "run_age0": self.run_age0,
-            "q_cmd": self.q_cmd,
-        }
+        """The complete state, keyed like the members of ``struct bf_controller``
+        (:data:`STATE_MEMBERS`: arrays as lists, scalars as numbers)."""
+        out: dict[str, Any] = {}
+        for name, _ctype, n, _doc in STATE_MEMBERS:
+            v = getattr(self, _ATTR.get(name, name))
+            out[name] = list(v) if n is not None else v
+        return out
 
     def restore(self, snap: dict[str, Any]) -> None:
-        """Set the complete state from :meth:`snapshot` output (or a C struct read)."""
-        eta1 = [float(v) for v in snap["eta1"]]
-        eta2 = [float(v) for v in snap["eta2"]]
-        if len(eta1) != 3 or len(eta2) != self.n_xi:
-            raise ValueError("snapshot has the wrong state dimensions")
-        self.eta1 = eta1
-        self.eta2 = eta2
-        self.z_ref = float(snap["z_ref"])
-        self.q_prev = float(snap["q_prev"])
-        self.z_s_hold = float(snap["z_s_hold"])
-        self.depth_last = float(snap["depth_last"])
-        self.alt_age_steps = int(snap["alt_age_steps"])
-        self.z_hold = float(snap["z_hold"])
-        self.reject_count = int(snap["reject_count"])
-        self.outage_active = int(snap["outage_active"])
-        self.P = [float(v) for v in snap["P"]]
-        self.hist_buf = [float(v) for v in snap["hist"]]
-        self.hist_head = int(snap["hist_head"])
-        self.corr = [float(v) for v in snap["corr"]]
-        self.corr_left = int(snap["corr_left"])
-        self.spd = float(snap["spd"])
-        self.p_xs = [float(v) for v in snap["p_xs"]]
-        self.p_ss = float(snap["p_ss"])
-        self.trk = [float(v) for v in snap["trk"]]
-        self.trk_p = [float(v) for v in snap["trk_p"]]
-        self.trk_corr = [float(v) for v in snap["trk_corr"]]
-        self.nu_last = float(snap["nu_last"])
-        self.run_nu = float(snap["run_nu"])
-        self.run_n = int(snap["run_n"])
-        self.run_age0 = int(snap["run_age0"])
-        self.q_cmd = float(snap["q_cmd"])
-        if len(self.trk) != 2 or len(self.trk_p) != 3 or len(self.trk_corr) != 2:
-            raise ValueError("snapshot has the wrong slope-tracker dimensions")
-        if len(self.P) != self.n_xi * self.n_xi or len(self.hist_buf) != 2 * self.hist:
-            raise ValueError("snapshot has the wrong covariance or history dimensions")
+        """Set the complete state from :meth:`snapshot` output (or a C struct read).
+
+        Raises
+        ------
+        ValueError
+            If an array has the wrong length (nothing is set then).
+        """
+        new: dict[str, Any] = {}
+        for name, ctype, n, _doc in STATE_MEMBERS:
+            cast = int if ctype == "uint32_t" else float
+            if n is None:
+                new[name] = cast(snap[name])
+                continue
+            v = [cast(x) for x in snap[name]]
+            if len(v) != member_length(n, self.n_xi, self.hist):
+                raise ValueError(f"snapshot has the wrong dimensions of {name}")
+            new[name] = v
+        for name, v in new.items():
+            setattr(self, _ATTR.get(name, name), v)
 
     def _depth_ok(self, depth: float) -> bool:
         return math.isfinite(depth) and abs(depth) <= self.depth_max
