@@ -173,3 +173,13 @@ def test_imports_inside_the_folders_resolve_in_the_checkout() -> None:
         absolute)
     assert not dangling, "relative imports that land on no file of the checkout:\n" + "\n".join(
         dangling)
+
+
+#: Issue 22: no module of the package over this many lines.
+MAX_MODULE_LINES = 600
+
+
+def test_no_module_over_600_lines() -> None:
+    too_long = {name: n for name, path in _modules().items()
+                if (n := len(path.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert not too_long, too_long
