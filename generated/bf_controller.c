@@ -98,7 +98,7 @@ static const bf_real bf_dtM2S[BF_N_XI][BF_N_XI] = {
 #define BF_P_MIN BF_R(1.0000000000000001e-09)  /* from P_MIN (m^2): floor of the Kalman covariance's diagonal: keeps it positive in single precision (float's epsilon on a 1-m^2 variance is 1e-7) */
 #define BF_SPREAD_MAX 100u  /* from SLOWEST_PING_HZ (Hz): slowest ping rate the estimator covers (issue 19: 1 to 20 Hz): a correction is spread over at most 1 / (this dt) control periods */
 #define BF_MODEL_RUN 3u  /* from MODEL_CONFIDENCE (-): the seabed model's consistency test (docs/seabed-model.md, 'Model rejection'): the model is rejected, and the estimator re-seeded on the echoes, only where outliers would look as the echoes do with a probability below 1 - this; from OUTLIER_RATE_MAX (-): largest fraction of echoes that are outliers the consistency test covers: gated echoes in a row that agree and carry BF_MODEL_RUN independent ones (the roughness's correlation counted, BF_ROUGH_L) are outliers with a probability below this^BF_MODEL_RUN <= 1 - MODEL_CONFIDENCE (the campaign flies 0.03) */
-#define BF_ROUGH 1  /* the seabed model has roughness ([seabed] roughness_c > 0) */
+#define BF_ROUGH 1  /* the seabed model's roughness has a variance (sigma_r^2 > 0) */
 #define BF_ROUGH_L BF_R(1.8515298625466345)  /* the roughness's correlation length L = 1 / k_lo (m; docs/seabed-model.md) */
 #define BF_SIGMA_PITCH BF_R(0.034906585039886591)  /* from sensor.pitch_noise_deg (deg): AHRS pitch noise (std); with the bias, a floor of the direction noise; from sensor.pitch_bias_deg (deg): AHRS pitch bias; with the noise, a floor of the direction noise; from range_observer.pitch_sigma_deg (deg): std of the direction the echo is placed with, without an AHRS; from range_observer.direction_sigma_deg (deg): the same with an AHRS (the answering-direction model's error) */
 #define BF_KEEP_M BF_R(0.10471975511965978)  /* from RANGE_KEEP_SIGMAS (-): bf_step_range's dive keeps the echo in range (docs/capture.md): the cone's nearest ray stays this many std of the direction noise (BF_SIGMA_PITCH) inside the angle at which the estimated seabed is at the instrument's maximum range */
@@ -1797,7 +1797,7 @@ int bf_step_range(bf_controller *c, bf_real depth, bf_real range, int range_fres
         bf_real kf = lat / BF_DT - BF_R(1.0e-6);
         uint32_t k = 0u;
         uint32_t idx;
-        bf_real back, a, sl, phi, sphi, cphi, d, zpt, nu, s, sig, gp, gl, gate;
+        bf_real back, a, sl, phi, sphi, cphi, d, zpt, nu, s, sig, lev, gp, gate;
 #if BF_TRACKER
         bf_real r2;
 #endif
@@ -1839,11 +1839,8 @@ int bf_step_range(bf_controller *c, bf_real depth, bf_real range, int range_fres
             nu = nu - h[i] * (c->corr_left > 0u ? c->eta2[i] + c->corr[i] : c->eta2[i]);
         }
         sig = BF_SIGMA0 + BF_SIGMA_REL * range;
-        gp = range * (BF_FABS(sphi) + BF_FABS(sl) * cphi) * BF_SIGMA_PITCH;
-        /* the echo's dating error within safety.latency_margin_s (for the model test):
-           over it the pitch turns at q_prev and the vehicle moves V_d */
-        gl = (range * (BF_FABS(sphi) + BF_FABS(sl) * cphi) * BF_FABS(c->q_prev)
-              + BF_V_D * BF_FABS(sl)) * BF_LAT_SIGMA;
+        lev = range * (BF_FABS(sphi) + BF_FABS(sl) * cphi);  /* m per rad of direction */
+        gp = lev * BF_SIGMA_PITCH;
         lob = BF_R(0.0);
 #if BF_SIDELOBES
         {
@@ -1880,6 +1877,9 @@ int bf_step_range(bf_controller *c, bf_real depth, bf_real range, int range_fres
             gate = BF_GATE_M;
         }
         if (bf_gate(c, BF_FABS(nu), gate)) {
+            /* the echo's dating error within safety.latency_margin_s (for the model
+               test): over it the pitch turns at q_prev and the vehicle moves V_d */
+            bf_real gl = (lev * BF_FABS(c->q_prev) + BF_V_D * BF_FABS(sl)) * BF_LAT_SIGMA;
             flags |= BF_FLAG_ALT_OUTLIER;
             if (bf_model_test(c, nu, gate, BF_GATE_SIGMAS * BF_SQRT(s + gl * gl))) {
                 bf_reseed(c, zpt);

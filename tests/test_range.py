@@ -565,8 +565,9 @@ def test_correlated_echoes_count_as_fewer() -> None:
     agreeing gated echoes every ``k`` periods are ``1 + (m - 1) (1 - a) / (1 + a)``
     independent ones, ``a = exp(-V_d dt k / L)``; the rule fires at the first ``m`` where
     that reaches ``BF_MODEL_RUN``; without roughness, at ``m = BF_MODEL_RUN``."""
+    params = controller_params(run_design(default_config()))
     for rough_len, k in ((1.85, 20), (1.85, 100), (0.5, 10), (0.0, 20)):
-        c = ReferenceController(controller_params(run_design(default_config())))
+        c = ReferenceController(params)
         c.rough_len = rough_len
         a = math.exp(-c.V_d * c.dt * k / rough_len) if rough_len > 0.0 else 0.0
         m = np.arange(1, 400)

@@ -533,9 +533,8 @@ class ReferenceController:
                 nu = nu - h[i] * (self.eta2[i] + self.corr[i] if self.corr_left > 0
                                   else self.eta2[i])
             sig = self.sigma0 + self.sigma_rel * rng
-            gp = rng * (abs(sphi) + abs(sl) * cphi) * self.sigma_pitch
-            gl = (rng * (abs(sphi) + abs(sl) * cphi) * abs(self.q_prev)
-                  + self.V_d * abs(sl)) * self.lat_sigma  # dating error (model test)
+            lev = rng * (abs(sphi) + abs(sl) * cphi)  # m per rad of direction
+            gp = lev * self.sigma_pitch
             lob = 0.0
             if self.r_lobe > 0.0:
                 for psi in (a - self.r_lobe, a + self.r_lobe):
@@ -561,6 +560,8 @@ class ReferenceController:
                 gate = self.gate_m
             in_outage = self.alt_age_steps > self.outage_steps
             if self._gate(abs(nu), gate):
+                # the echo's dating error (for the model test)
+                gl = (lev * abs(self.q_prev) + self.V_d * abs(sl)) * self.lat_sigma
                 flags |= fl["ALT_OUTLIER"]
                 if self._model_test(nu, gate, self.gate_sigmas * math.sqrt(s + gl * gl)):
                     self._reseed(zpt)

@@ -165,8 +165,8 @@ def p_reset(c: ReferenceController) -> None:
 
 
 def spread(c: ReferenceController) -> None:
-    """One period's share of the pending corrections, then the harmonics projected onto
-    the design's amplitude (``bf_spread``)."""
+    """One period's share of the pending corrections, then each harmonic projected onto
+    the collocation box's half-width ``amp_max`` (``bf_spread``)."""
     if c.corr_left > 0:
         f = 1.0 / float(c.corr_left)
         for i in range(c.n_xi):
@@ -264,4 +264,3 @@ def reseed(c: ReferenceController, zpt: float) -> None:
     """The seabed as flat at the echo ``zpt`` (m, rel. ``z_ref``), ``P = P0`` (``bf_reseed``)."""
     c.eta2 = [zpt] + [0.0] * (c.n_xi - 1)
     c._p_reset()
-
