@@ -207,3 +207,49 @@ def test_sinusoid_after_a_flat_lead_is_learnt_and_keeps_clearance(late: str) -> 
         assert r.metrics["altitude_min"] >= float(d.clearance["clearance_m"]), r.metrics
     # learnt: well inside the gate (before the model test it stayed 2.6 m off)
     assert r.metrics["e_ss_inf"] < 0.5 * float(cfg.safety.gate_m), r.metrics
+
+
+#: The paper's sinusoid after a 10 m flat lead, from 30 m above it (a case of
+#: ``python -m benchmarks.flat_start``): the beam answered behind the diving vehicle,
+#: on the flat lead, while the sinusoid rose at 45 deg below it (before the
+#: unseen-ground bound: contact, lowest altitude -1.51 m at 50.6 s).
+UNSEEN = ("paper_sinusoid --seabed family:sinusoid_flat_start:depth=60,length=300,"
+          "spacing=0.25,lead=10 --sensor imagenex852 --altitude0 30 --t-final 120 --seed 1")
+
+
+@needs_cc
+def test_the_dive_onto_unseen_ground_is_bounded() -> None:
+    """Before the capture, the nearest ray's footprint stays within
+    (h - clearance_m - loss) / slope_top behind the vehicle (docs/capture.md, item 5):
+    no contact, and the dive is shallower than the envelope's while the beam looks
+    back at the flat lead."""
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(UNSEEN), {})
+    d = run_design(cfg)
+    r = simulate(cfg, sb, "regulator", dataclasses.replace(opts, log_dt=cfg.sampling.dt_control),
+                 design=d, backend="c")
+    assert not r.metrics["contact"], r.metrics
+    cl = d.clearance
+    # at the last instant the estimate was still 5 m or more above target (not
+    # captured), the pitch is above the bound's value at the loss-free limit
+    rng = controller_params(d)["range"]
+    alt = r.log["z_s_est"] - r.log["z"]
+    far = np.flatnonzero(alt > float(cfg.mission.h_d) + 5.0)
+    k = int(far[-1])
+    top = float(controller_params(d)["clearance"]["slope_top"])
+    loose = -rng["mount"] - rng["half_beam"] - np.arctan(
+        (alt[k] - float(cl["clearance_m"])) / (top * alt[k]))
+    theta_env = np.radians(float(cfg.limits.theta_max_deg) - float(cfg.safety.pitch_margin_deg))
+    assert r.log["theta"][k] > loose - 0.05 > -theta_env
+
+
+@needs_cc
+def test_unseen_ground_bound_c_and_python_agree() -> None:
+    """The unseen-ground bound and the capture latch in the Python twin are the C's:
+    25 s of the dive, the two back ends' logs bit for bit (double)."""
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(UNSEEN.replace("120", "25")), {})
+    d = run_design(cfg)
+    o = dataclasses.replace(opts, log_dt=cfg.sampling.dt_control)
+    c = simulate(cfg, sb, "regulator", o, design=d, backend="c")
+    py = simulate(cfg, sb, "regulator", o, design=d, backend="python")
+    for col in ("theta", "q_ref", "z_s_est", "flags"):
+        assert np.array_equal(c.log[col], py.log[col]), col

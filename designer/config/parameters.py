@@ -393,7 +393,9 @@ PARAMETERS: tuple[Parameter, ...] = (
     _k("CLEARANCE_RISE_FRACTION", 0.8, "-", "(0, 1)", "the clearance layer covers rises up to "
        "tan(this x theta_env), theta_env = limits.theta_max_deg - safety.pitch_margin_deg: a "
        "pull-up at the envelope outruns them with a fifth of the pitch range to spare; "
-       "safety.slope_max must lie below", ""),
+       "safety.slope_max must lie below; before the capture, bf_step_range bounds the dive "
+       "onto unseen ground by a rise of tan(this x theta_env) (docs/capture.md, item 5)",
+       "BF_CLR_TOP"),
     _k("RANGE_KEEP_SIGMAS", 3.0, "-", "> 0", "bf_step_range's dive keeps the echo in range "
        "(docs/capture.md): the cone's nearest ray stays this many std of the direction "
        "noise (BF_SIGMA_PITCH) inside the angle at which the estimated seabed is at "

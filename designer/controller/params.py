@@ -63,6 +63,9 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
      "bf_step_range: alt_age_steps at the run's first gated echo (the model test)"),
     ("run_n", "uint32_t", None,
      "bf_step_range: gated echoes in a row whose innovations agree (the model test)"),
+    ("captured", "uint32_t", None,
+     "bf_step_range: 1 once the vehicle came within e_max of its target over the current "
+     "seabed estimate (0 again at a re-seed); before, the unseen-ground dive bound holds"),
     ("q_cmd", "bf_real", None,
      "bf_step_range: the law's command q_r - K_theta eta_theta, low-passed at the autopilot "
      "bandwidth lambda_q (rad/s)"),

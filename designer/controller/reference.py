@@ -234,6 +234,7 @@ class ReferenceController:
         self.trk_p = [0.0, 0.0, 0.0]
         self.trk_corr = [0.0, 0.0]
         self.nu_last = 0.0
+        self.captured = 0
         self.spread_max, self.amp_max = int(r["spread_max"]), float(r["amp_max"])
         cl = p["clearance"]
         self.clr_m = float(cl["clearance_m"])
@@ -246,6 +247,8 @@ class ReferenceController:
         self.clr_slope0 = float(cl["slope0"])
         self.clr_inv_ds = float(cl["inv_dslope"])
         self.clr_rise = float(cl["rise_per_step"])
+        self.clr_band = float(cl["band_m"])
+        self.clr_top = float(cl["slope_top"])
         self.clr_lat_rise = float(cl["lat_rise"])
         self.clr_lat = float(cl["latency_margin_s"])
         self.clr_gain = float(cl["gain"])
@@ -577,6 +580,8 @@ class ReferenceController:
                     self._kf_update(ph, pd, nu, s)
                     self.nu_last = nu
                 self._accept(zpt)
+                if abs(a) <= self.r_half and abs(rng * cphi - self.h_d) <= self.e_max:
+                    self.captured = 1  # an echo from below the vehicle, within e_max of h_d
         else:
             flags |= self._no_sample(fresh)
         flags |= self._outage()

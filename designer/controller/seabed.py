@@ -159,6 +159,7 @@ def p_reset(c: ReferenceController) -> None:
     c.trk_p = [c.trk_p0[0], 0.0, c.trk_p0[1]]
     c.trk_corr = [0.0, 0.0]
     c.nu_last = 0.0
+    c.captured = 0  # a new seabed estimate: not yet flown at the target over it
     c.run_n = 0  # the model test's run
     c.run_age0 = 0
     c.run_nu = 0.0

@@ -254,6 +254,7 @@ def clearance_params(cfg: Config, dt: float) -> dict[str, Any]:
         "inv_dslope": float((N_SLOPE - 1) / (slopes[-1] - slopes[0])),
         "loss": np.asarray(loss, dtype=float).tolist(),
         "band_m": band,
+        "slope_top": hi,
         "rise_per_step": slope * V_d * dt,
         "lat_rise": slope * V_d * float(sf.latency_margin_s),
         "loss_level_m": loss0,
