@@ -2,7 +2,7 @@
 # Template: CMakeLists.txt.jinja (bottomfollow 0.1.0)
 # Design: config "paper_real", N = 1, method orbit, table 8 radii x 22 phases
 # Controller parameters SHA-256: ad87419d56541df2dcef524e511d3713447d25fdad80d8cc484763591832e90f
-# Build id: 21e8c88deb616df0273817c6b34f7b31444e39c435847f36f93f38bf4eea7dc4
+# Build id: c4519e4d39c1d833ea22302f838a0c25bbbed2d97b625a0ce4af6857bfdee5d7
 # Static library target `bf_controller` (C99, links libm). Usable stand-alone
 # or from a parent project with add_subdirectory(<this folder>).
 # -DBF_REAL_FLOAT=ON builds the single-precision variant (bf_real = float).

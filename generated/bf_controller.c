@@ -3,7 +3,7 @@
  * Template: bf_controller.c.jinja (bottomfollow 0.1.0)
  * Design: config "paper_real", N = 1, method orbit, table 8 radii x 22 phases
  * Controller parameters SHA-256: ad87419d56541df2dcef524e511d3713447d25fdad80d8cc484763591832e90f
- * Build id: 21e8c88deb616df0273817c6b34f7b31444e39c435847f36f93f38bf4eea7dc4
+ * Build id: c4519e4d39c1d833ea22302f838a0c25bbbed2d97b625a0ce4af6857bfdee5d7
  */
 /*
  * Discrete-time bottom-following output regulator, one call per BF_DT, with
@@ -1904,6 +1904,10 @@ int bf_step_range(bf_controller *c, bf_real depth, bf_real range, int range_fres
                 bf_reseed(c, zpt);
                 bf_accept(c, zpt);
                 flags |= BF_FLAG_MODEL_RESET;
+            } else if (c->run_n >= 2u && nu < c->nu_last) {
+                /* two gated echoes in a row agree on a shallower seabed: outliers with
+                   a probability below OUTLIER_RATE_MAX^2; the clearance layer heeds them */
+                c->nu_last = nu;
             }
         } else {
             c->run_n = 0u;

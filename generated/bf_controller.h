@@ -3,7 +3,7 @@
  * Template: bf_controller.h.jinja (bottomfollow 0.1.0)
  * Design: config "paper_real", N = 1, method orbit, table 8 radii x 22 phases
  * Controller parameters SHA-256: ad87419d56541df2dcef524e511d3713447d25fdad80d8cc484763591832e90f
- * Build id: 21e8c88deb616df0273817c6b34f7b31444e39c435847f36f93f38bf4eea7dc4
+ * Build id: c4519e4d39c1d833ea22302f838a0c25bbbed2d97b625a0ce4af6857bfdee5d7
  */
 #ifndef BF_CONTROLLER_H
 #define BF_CONTROLLER_H
@@ -31,7 +31,7 @@ typedef double bf_real;
 #define BF_PARAMS_SHA256 "ad87419d56541df2dcef524e511d3713447d25fdad80d8cc484763591832e90f"
 /* Build id: SHA-256 of the canonical JSON of all the controller parameters,
    the version, the design name and the documentation included. */
-#define BF_BUILD_ID "21e8c88deb616df0273817c6b34f7b31444e39c435847f36f93f38bf4eea7dc4"
+#define BF_BUILD_ID "c4519e4d39c1d833ea22302f838a0c25bbbed2d97b625a0ce4af6857bfdee5d7"
 
 #define BF_N_HARMONICS 1  /* from exo.N (-): number of harmonics of the exo-system (Table 2: 1) */
 #define BF_N_XI 3  /* exo-system states 2N+1 */
@@ -96,7 +96,7 @@ typedef struct bf_controller {
     bf_real trk[2];                /* bf_step_range: slope tracker, [seabed depth below - z_ref (m), slope (-)] */
     bf_real trk_p[3];              /* bf_step_range: its covariance [P_zz (m^2), P_zs (m), P_ss (-)] */
     bf_real trk_corr[2];           /* bf_step_range: its correction still to apply (m, -) */
-    bf_real nu_last;               /* bf_step_range: innovation of the last echo the filter took (m; < 0: shallower) */
+    bf_real nu_last;               /* bf_step_range: innovation of the last echo the filter took, or of a shallower gated echo that agrees with the one before (m; < 0: shallower; the clearance layer's) */
     bf_real run_nu;                /* bf_step_range: innovation of the last gated echo of the current run (m) */
     uint32_t run_age0;             /* bf_step_range: alt_age_steps at the run's first gated echo (the model test) */
     uint32_t run_n;                /* bf_step_range: gated echoes in a row whose innovations agree (the model test) */

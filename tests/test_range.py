@@ -560,6 +560,26 @@ def test_agreeing_gated_echoes_reseed_the_estimator(designs: dict[str, Design]) 
     assert run <= d.cfg.safety.gate_max_reject
 
 
+def test_two_agreeing_gated_echoes_reach_the_clearance_layer(designs: dict[str, Design]
+                                                              ) -> None:
+    """The same 6-m step up: one gated echo is an outlier to the clearance layer too, the
+    second that agrees with it (outliers with a probability below OUTLIER_RATE_MAX^2) sets
+    the layer's innovation, and the layer pulls up before the model test re-seeds."""
+    d = designs["imagenex852_smooth"]
+    ranges = [8.0] * 300 + [2.0] * 2
+    ref, flags, _ = _level_run(d, ranges)
+    assert all(f & (1 << 10) for f in flags[300:])
+    assert not any(f & MODEL_RESET for f in flags[300:])
+    assert ref.nu_last == pytest.approx(-6.0, abs=0.1)
+    one, _f1, _e1 = _level_run(d, [8.0] * 300 + [2.0])
+    assert abs(one.nu_last) < 0.1
+    q_max = float(d.cfg.limits.q_max)
+    # the full pull-up after the second; after one, the law's command (a glide down
+    # toward h_d from the 8 m the estimate still holds)
+    assert ref.step_range(40.0, 2.0, 0, 0.0)[1] == q_max
+    assert one.step_range(40.0, 2.0, 0, 0.0)[1] < 0.0
+
+
 def test_correlated_echoes_count_as_fewer() -> None:
     """The model test's count against its closed form (an independent numpy sum): ``m``
     agreeing gated echoes every ``k`` periods are ``1 + (m - 1) (1 - a) / (1 + a)``

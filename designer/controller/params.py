@@ -56,7 +56,8 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
     ("trk_p", "bf_real", 3, "bf_step_range: its covariance [P_zz (m^2), P_zs (m), P_ss (-)]"),
     ("trk_corr", "bf_real", 2, "bf_step_range: its correction still to apply (m, -)"),
     ("nu_last", "bf_real", None,
-     "bf_step_range: innovation of the last echo the filter took (m; < 0: shallower)"),
+     "bf_step_range: innovation of the last echo the filter took, or of a shallower "
+     "gated echo that agrees with the one before (m; < 0: shallower; the clearance layer's)"),
     ("run_nu", "bf_real", None,
      "bf_step_range: innovation of the last gated echo of the current run (m)"),
     ("run_age0", "uint32_t", None,

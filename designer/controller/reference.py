@@ -570,6 +570,10 @@ class ReferenceController:
                     self._reseed(zpt)
                     self._accept(zpt)
                     flags |= fl["MODEL_RESET"]
+                elif self.run_n >= 2 and nu < self.nu_last:
+                    # two gated echoes in a row agree on a shallower seabed: the
+                    # clearance layer heeds them
+                    self.nu_last = nu
             else:
                 self.run_n = 0
                 if in_outage:

@@ -10,7 +10,8 @@ operation for operation as the C::
 
 with ``z_low`` the floor's seabed (m, relative to ``z_ref``), less the last echo's
 innovation where the echo came shallower than predicted (``nu_last < 0``: the estimate
-lags or is biased, e.g. by a latency off the design's), ``theta`` the AHRS pitch
+lags or is biased, e.g. by a latency off the design's; also set by the second of two
+gated echoes in a row that agree on a shallower seabed), ``theta`` the AHRS pitch
 when valid (else ``eta_theta``), ``rise = min(s_u + slope_max, max(s_u, slope_max))``
 with ``s_u`` the estimated rise slope below (``-F S eta2 / V_d``) raised ``floor_sigmas``
 std, ``loss`` bilinear in the table over the pitch and the rise, and
