@@ -1899,14 +1899,16 @@ int bf_step_range(bf_controller *c, bf_real depth, bf_real range, int range_fres
             /* the echo's dating error within safety.latency_margin_s (for the model
                test): over it the pitch turns at q_prev and the vehicle moves V_d */
             bf_real gl = (lev * BF_FABS(c->q_prev) + BF_V_D * BF_FABS(sl)) * BF_LAT_SIGMA;
+            bf_real glat = BF_GATE_SIGMAS * BF_SQRT(s + gl * gl);
             flags |= BF_FLAG_ALT_OUTLIER;
-            if (bf_model_test(c, nu, gate, BF_GATE_SIGMAS * BF_SQRT(s + gl * gl))) {
+            if (bf_model_test(c, nu, gate, glat)) {
                 bf_reseed(c, zpt);
                 bf_accept(c, zpt);
                 flags |= BF_FLAG_MODEL_RESET;
-            } else if (c->run_n >= 2u && nu < c->nu_last) {
-                /* two gated echoes in a row agree on a shallower seabed: outliers with
-                   a probability below OUTLIER_RATE_MAX^2; the clearance layer heeds them */
+            } else if ((c->run_n >= 2u || BF_FABS(nu) <= glat) && nu < c->nu_last) {
+                /* a shallower seabed that a dating error explains, or that two gated
+                   echoes in a row agree on (outliers with a probability below
+                   OUTLIER_RATE_MAX^2): the clearance layer heeds it */
                 c->nu_last = nu;
             }
         } else {

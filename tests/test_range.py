@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -681,3 +682,46 @@ def test_snapshot_restore_round_trip_and_bad_lengths(designs: dict[str, Design])
         with pytest.raises(ValueError, match=key):
             other.restore(bad)
         assert other.snapshot() == before
+
+
+#: A campaign draw (``python -m benchmarks.safety``): 16-m sand waves, one ping a
+#: second, the echoes 0.67 s later than the design assumes, 3 % outliers; gated echoes
+#: reach the clearance layer here both ways (within their dating error, and as the
+#: second of an agreeing pair).
+LATE_SANDWAVES = ("real_seabed --seabed family:sandwaves:depth=60,length=200,spacing=0.25,"
+                  "wavelength=16.4062,amplitude=1.48232,seed=211967 --sensor imagenex852 "
+                  "--t-final 210 --seed 1826666014 --altitude0 2.23 --pitch0 27.6 "
+                  "--ping-rate 1 --current 0.0222 --latency-error 0.666 --outliers 0.03 "
+                  "--outlier-size 10")
+
+
+@pytest.mark.slow
+def test_gated_echoes_reach_the_clearance_layer_c_equals_python(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Both ways a gated echo sets the clearance layer's innovation fire on this draw, and
+    the C and the Python twin agree bit for bit (double) through them."""
+    from bottomfollow.designer.cli.sim import simulate_inputs
+    from bottomfollow.designer.sim import simulate
+
+    fired = {"dating": 0, "pair": 0}
+    orig = ReferenceController._model_test
+
+    def counting(self: ReferenceController, nu: float, gate: float, glat: float) -> bool:
+        before = self.nu_last
+        r = orig(self, nu, gate, glat)
+        if not r and nu < before:
+            if abs(nu) <= glat:
+                fired["dating"] += 1
+            elif self.run_n >= 2:
+                fired["pair"] += 1
+        return r
+
+    monkeypatch.setattr(ReferenceController, "_model_test", counting)
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(LATE_SANDWAVES), {})
+    d = run_design(cfg)
+    o = dataclasses.replace(opts, log_dt=cfg.sampling.dt_control)
+    c = simulate(cfg, sb, "regulator", o, design=d, backend="c")
+    py = simulate(cfg, sb, "regulator", o, design=d, backend="python")
+    assert fired["dating"] > 0 and fired["pair"] > 0, fired
+    for col in ("theta", "q_ref", "z_s_est", "flags"):
+        assert np.array_equal(c.log[col], py.log[col]), col

@@ -566,13 +566,14 @@ class ReferenceController:
                 # the echo's dating error (for the model test)
                 gl = (lev * abs(self.q_prev) + self.V_d * abs(sl)) * self.lat_sigma
                 flags |= fl["ALT_OUTLIER"]
-                if self._model_test(nu, gate, self.gate_sigmas * math.sqrt(s + gl * gl)):
+                glat = self.gate_sigmas * math.sqrt(s + gl * gl)
+                if self._model_test(nu, gate, glat):
                     self._reseed(zpt)
                     self._accept(zpt)
                     flags |= fl["MODEL_RESET"]
-                elif self.run_n >= 2 and nu < self.nu_last:
-                    # two gated echoes in a row agree on a shallower seabed: the
-                    # clearance layer heeds them
+                elif (self.run_n >= 2 or abs(nu) <= glat) and nu < self.nu_last:
+                    # a shallower seabed that a dating error explains, or that two
+                    # gated echoes in a row agree on: the clearance layer heeds it
                     self.nu_last = nu
             else:
                 self.run_n = 0
