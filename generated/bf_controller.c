@@ -1396,6 +1396,7 @@ static bf_real bf_clearance(const bf_controller *c, bf_real q, uint32_t *flags, 
     bf_real ti = (th - BF_CLR_THETA0) * BF_CLR_INV_DTH;
     bf_real sl = BF_R(0.0);
     bf_real vs = BF_R(0.0);
+    bf_real unseen = BF_R(0.0);
     bf_real f, g, su, rise, hi, la, lb, loss, zdot, clr, qlo;
     uint32_t i, j;
     size_t a, b;
@@ -1422,11 +1423,26 @@ static bf_real bf_clearance(const bf_controller *c, bf_real q, uint32_t *flags, 
     la = bf_clr_loss[j][i] + f * (bf_clr_loss[j][i + 1u] - bf_clr_loss[j][i]);
     lb = bf_clr_loss[j + 1u][i] + f * (bf_clr_loss[j + 1u][i + 1u] - bf_clr_loss[j + 1u][i]);
     loss = la + g * (lb - la);
+#if !BF_RANGE_VERTICAL && BF_TRACKER
+    if (kf) {
+        /* the unseen ground: nose down, the cone's nearest ray answers behind the
+           vehicle, alt tan(ang) back on the estimated seabed; from there to below the
+           vehicle the seabed may rise at BF_CLR_SLOPE unseen (ang capped at
+           BF_THETA_EST_MAX). Where the stated seabed model lets the slope walk
+           (slope_walk > 0: BF_TRACKER); without, its harmonic predicts that ground. */
+        bf_real ang = -(th + BF_MOUNT) - BF_HALF_BEAM;
+        bf_real alt = (zf - c->eta1[0]) + BF_H_D;
+        if (ang > BF_R(0.0) && alt > BF_R(0.0)) {
+            ang = (ang < BF_THETA_EST_MAX) ? ang : BF_THETA_EST_MAX;
+            unseen = BF_CLR_SLOPE * ((alt * BF_SIN(ang)) / BF_COS(ang));
+        }
+    }
+#endif
     if (c->nu_last < BF_R(0.0)) {
         zf = zf + c->nu_last;  /* the last echo came shallower than the estimate predicted */
     }
     zdot = -(u * sth) + c->eta1[1] * cth;
-    clr = ((zf - c->eta1[0]) + BF_H_D) - loss - BF_CLR_RISE * (bf_real)age
+    clr = ((zf - c->eta1[0]) + BF_H_D) - loss - BF_CLR_RISE * (bf_real)age - unseen
         - (BF_CLR_LAT_RISE + BF_CLR_LAT * BF_FABS(zdot));
     qlo = BF_Q_MAX - BF_CLR_GAIN * (clr - BF_CLEARANCE_M);
     if (qlo > q) {

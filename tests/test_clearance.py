@@ -158,6 +158,33 @@ def test_barrier_raises_q_ref_and_full_pull_up_at_the_clearance(default_design: 
     assert fl & CLEARANCE and q > q_max
 
 
+def test_barrier_counts_the_unseen_ground_behind_a_nose_down_beam(
+        default_design: Design) -> None:
+    """bf_step_range: nose down, the nearest ray answers ``alt tan(ang)`` behind the
+    vehicle, and the ground from there may rise at ``slope_max`` unseen; the barrier's
+    clearance is lower by exactly that (the same pitch with the beam turned forward,
+    which the pull-up's loss does not see, is the reference); none without a slope walk
+    in the seabed model, where the harmonic predicts that ground."""
+    ref = ReferenceController.from_design(default_design)
+    assert ref.tracker and not ref.r_vertical
+    ref.init_range(43.0, 5.0, 0.0)
+    h_d = default_design.cfg.mission.h_d
+    alt = 6.0
+    zf = ref.eta1[0] - h_d + alt
+    pitch = -0.5
+
+    def floor(mount: float, tracker: bool = True) -> float:
+        ref.r_mount, ref.tracker = mount, tracker
+        return clearance(ref, -1e9, 0, zf, 0.5, math.sin(pitch), math.cos(pitch), True,
+                         pitch)[0]
+
+    ang = -pitch - ref.r_half
+    want = ref.clr_gain * ref.clr_slope * alt * math.tan(ang)
+    assert floor(0.0) - floor(1.0) == pytest.approx(want, rel=1e-12)
+    assert want > 0.5 * ref.clr_gain  # more than a metre of clearance at this pitch
+    assert floor(0.0, tracker=False) == floor(1.0)
+
+
 @needs_cc
 def test_timing_pings_at_1_and_20_hz_keep_clearance(default_design: Design) -> None:
     """The correction follows the actual interval between samples: a design for 5 Hz

@@ -25,14 +25,16 @@ from bottomfollow.designer.controller.reference import ReferenceController
 from bottomfollow.designer.design import run_design
 from bottomfollow.designer.sim import simulate
 
-#: 12 m sand waves under ``real_seabed``'s one harmonic over 100 m: before the bound
-#: the fitted harmonic reached 8-21 m and the estimate a few metres ahead was metres
-#: too deep; the campaign's run of this draw (``--t-final 260``, whose noise draws
-#: differ) touched the seabed (-3.12 m at 245 s), with the bound its lowest is 0.48 m.
+#: 6.5 m sand waves of 1.46 m (slopes of 55 deg) under ``real_seabed``'s one harmonic
+#: over 100 m, two pings a second with 1 s of latency, 30 % dropouts and 3 % outliers
+#: (a campaign draw, ``python -m benchmarks.safety``): the harmonic estimate reaches
+#: the box's half-width and the bound projects it back (a few hundred periods). (The
+#: 12-m draw this test flew before no longer reaches it since the unseen-ground term
+#: of the clearance layer, docs/clearance.md.)
 SANDWAVES = ("real_seabed --seabed family:sandwaves:depth=60,length=200,spacing=0.25,"
-             "wavelength=12.2132,amplitude=1.2175,seed=716460 --sensor imagenex852 "
-             "--t-final 240 --seed 1151356523 --altitude0 25.72 --pitch0 17.4 --ping-rate 1 "
-             "--current -0.0111 --no-ahrs --latency 0.5 --outliers 0.03 --outlier-size 10")
+             "wavelength=6.49807,amplitude=1.45575,seed=255094 --sensor imagenex852 "
+             "--t-final 220 --seed 603369328 --altitude0 7.11 --pitch0 -8.6 --ping-rate 2 "
+             "--current -0.0434 --latency 1 --dropouts 0.3 --outliers 0.03 --outlier-size 10")
 
 
 def _depth_slope(c: ReferenceController) -> tuple[float, float]:

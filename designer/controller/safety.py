@@ -5,7 +5,9 @@ The model, the table and the guarantee's assumptions are in
 operation for operation as the C::
 
     clr = ((z_low - eta_z) + h_d) - loss(theta, rise) - rise_per_step min(age, outage_steps)
-          - (lat_rise + L |z'|)
+          - unseen - (lat_rise + L |z'|)
+    unseen = slope_max h tan(min(ang, theta_est_max)), ang = -(theta + mount) - b > 0
+             (bf_step_range with a body-mounted beam and a slope walk; else 0)
     q_ref >= q_max - gain (clr - clearance_m),   gain = 2 q_max / band
 
 with ``z_low`` the floor's seabed (m, relative to ``z_ref``), less the last echo's
@@ -83,10 +85,19 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
     lb = r1[i] + f * (r1[i + 1] - r1[i])
     loss = la + g * (lb - la)
     age = c.alt_age_steps if c.alt_age_steps < c.outage_steps else c.outage_steps
+    unseen = 0.0
+    if kf and not c.r_vertical and c.tracker:
+        # the unseen ground (where the seabed model lets the slope walk): nose down,
+        # the nearest ray answers alt tan(ang) behind
+        ang = -(th + c.r_mount) - c.r_half
+        alt = (zf - c.eta1[0]) + c.h_d
+        if ang > 0.0 and alt > 0.0:
+            ang = ang if ang < c.theta_est_max else c.theta_est_max
+            unseen = c.clr_slope * ((alt * math.sin(ang)) / math.cos(ang))
     if c.nu_last < 0.0:
         zf = zf + c.nu_last  # the last echo came shallower than the estimate predicted
     zdot = -(u * sth) + c.eta1[1] * cth
-    clr = ((zf - c.eta1[0]) + c.h_d) - loss - c.clr_rise * float(age) \
+    clr = ((zf - c.eta1[0]) + c.h_d) - loss - c.clr_rise * float(age) - unseen \
         - (c.clr_lat_rise + c.clr_lat * math.fabs(zdot))
     qlo = c.q_max - c.clr_gain * (clr - c.clr_m)
     if qlo > q:
