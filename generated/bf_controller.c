@@ -164,6 +164,7 @@ static const bf_real bf_trk_p0[2] = { BF_R(64.0), BF_R(0.25) };
 #define BF_CLR_LAT_RISE BF_R(0.20710678118654752)  /* slope_max V_d latency margin (m) */
 #define BF_CLR_GAIN BF_R(1.9061069721617085)  /* 2 q_max / band (1/(m s)) */
 #define BF_CLR_TOP BF_R(0.68471429034164866)  /* from CLEARANCE_RISE_FRACTION (-): the clearance layer covers rises up to tan(this x theta_env), theta_env = limits.theta_max_deg - safety.pitch_margin_deg: a pull-up at the envelope outruns them with a fifth of the pitch range to spare; safety.slope_max must lie below; before the capture, bf_step_range bounds the dive onto unseen ground by a rise of tan(this x theta_env) (docs/capture.md, item 5) */
+#define BF_CLR_BAND BF_R(0.52462952741099511)  /* the barrier band: the loss of a level pull-up (m) */
 static const bf_real bf_clr_loss[BF_CLR_NS][BF_CLR_N] = {
     {
         BF_R(2.245786614428904), BF_R(1.8657572598374037), BF_R(1.500767225745111), BF_R(1.1509073575711402),
@@ -1390,13 +1391,14 @@ static uint32_t bf_clr_cell(bf_real t, uint32_t n, bf_real *f)
    pull-up at BF_CLEARANCE_M. sth, cth: sin, cos of eta_theta; u: u_r of eq. (13). */
 static bf_real bf_clearance(const bf_controller *c, bf_real q, uint32_t *flags, bf_real zf,
                             bf_real u, bf_real sth, bf_real cth, int kf, int pitch_ok,
-                            bf_real pitch)
+                            bf_real pitch, bf_real *thu)
 {
     bf_real th = pitch_ok ? pitch : c->eta1[2];
     bf_real ti = (th - BF_CLR_THETA0) * BF_CLR_INV_DTH;
     bf_real sl = BF_R(0.0);
     bf_real vs = BF_R(0.0);
     bf_real unseen = BF_R(0.0);
+    bf_real alt = BF_R(0.0);
     bf_real f, g, su, rise, hi, la, lb, loss, zdot, clr, qlo;
     uint32_t i, j;
     size_t a, b;
@@ -1431,7 +1433,7 @@ static bf_real bf_clearance(const bf_controller *c, bf_real q, uint32_t *flags, 
            BF_THETA_EST_MAX). Where the stated seabed model lets the slope walk
            (slope_walk > 0: BF_TRACKER); without, its harmonic predicts that ground. */
         bf_real ang = -(th + BF_MOUNT) - BF_HALF_BEAM;
-        bf_real alt = (zf - c->eta1[0]) + BF_H_D;
+        alt = (zf - c->eta1[0]) + BF_H_D;
         if (ang > BF_R(0.0) && alt > BF_R(0.0)) {
             ang = (ang < BF_THETA_EST_MAX) ? ang : BF_THETA_EST_MAX;
             unseen = BF_CLR_SLOPE * ((alt * BF_SIN(ang)) / BF_COS(ang));
@@ -1442,8 +1444,17 @@ static bf_real bf_clearance(const bf_controller *c, bf_real q, uint32_t *flags, 
         zf = zf + c->nu_last;  /* the last echo came shallower than the estimate predicted */
     }
     zdot = -(u * sth) + c->eta1[1] * cth;
-    clr = ((zf - c->eta1[0]) + BF_H_D) - loss - BF_CLR_RISE * (bf_real)age - unseen
+    clr = ((zf - c->eta1[0]) + BF_H_D) - loss - BF_CLR_RISE * (bf_real)age
         - (BF_CLR_LAT_RISE + BF_CLR_LAT * BF_FABS(zdot));
+    if (alt > BF_R(0.0)) {
+        /* the same inequality solved for the pitch: the nearest ray's footprint at
+           most (clr - clearance_m - band) / BF_CLR_SLOPE behind, as a pitch bound
+           through k_env (smooth, where the barrier's band is steep in the pitch) */
+        bf_real m = (clr - BF_CLEARANCE_M) - BF_CLR_BAND;
+        m = (m > BF_R(0.0)) ? m / (BF_CLR_SLOPE * alt) : BF_R(0.0);
+        *thu = (-BF_MOUNT - BF_HALF_BEAM) - BF_ATAN(m);
+    }
+    clr = clr - unseen;
     qlo = BF_Q_MAX - BF_CLR_GAIN * (clr - BF_CLEARANCE_M);
     if (qlo > q) {
         q = qlo;
@@ -1488,6 +1499,7 @@ static int bf_back(bf_controller *c, uint32_t flags, int reinit, int kf, int pit
                    bf_real pitch, bf_real *u_ref, bf_real *q_ref)
 {
     bf_real shift, pz, ez, q, u, th, sth, cth, up, lo, zf;
+    bf_real th_unseen = -BF_THETA_EST_MAX - BF_R(1.0);  /* the unseen ground's pitch bound (rad) */
     bf_real tv[3];
     int clamped;
     size_t i, j;
@@ -1612,11 +1624,17 @@ static int bf_back(bf_controller *c, uint32_t flags, int reinit, int kf, int pit
     sth = BF_SIN(th);
     cth = BF_COS(th);
     u = (BF_V_D - c->eta1[1] * sth) / cth;
-    q = bf_clearance(c, q, &flags, zf, u, sth, cth, kf, pitch_ok, pitch);
+    q = bf_clearance(c, q, &flags, zf, u, sth, cth, kf, pitch_ok, pitch, &th_unseen);
     /* pitch envelope on the estimate and, when bf_step_range has an AHRS pitch, on
        the measured pitch at BF_THETA_ENV_AHRS too; then saturations */
     up = BF_K_ENV * (BF_THETA_ENV - th);
     lo = BF_K_ENV * (-BF_THETA_ENV - th);
+    if (kf) {
+        /* the unseen ground's pitch bound (bf_clearance): the dive stops where the
+           ground behind the beam's footprint would bring the barrier's band */
+        bf_real lou = BF_K_ENV * (th_unseen - th);
+        lo = (lou > lo) ? lou : lo;
+    }
 #if !BF_RANGE_VERTICAL
     if (kf && c->outage_active == 0u) {
         /* the dive keeps the first echo in range: over the estimated seabed (altitude

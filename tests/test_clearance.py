@@ -152,9 +152,9 @@ def test_barrier_raises_q_ref_and_full_pull_up_at_the_clearance(default_design: 
     h_d = default_design.cfg.mission.h_d
     q_max = default_design.cfg.limits.q_max
     zf = ref.eta1[0] - h_d + 5.0  # the seabed 5 m below (relative to z_ref)
-    q, fl = clearance(ref, -q_max, 0, zf, 0.5, 0.0, 1.0, False, math.nan)
+    q, fl, _ = clearance(ref, -q_max, 0, zf, 0.5, 0.0, 1.0, False, math.nan)
     assert q == -q_max and not fl & CLEARANCE
-    q, fl = clearance(ref, -q_max, 0, zf - 3.5, 0.5, 0.0, 1.0, False, math.nan)
+    q, fl, _ = clearance(ref, -q_max, 0, zf - 3.5, 0.5, 0.0, 1.0, False, math.nan)
     assert fl & CLEARANCE and q > q_max
 
 
@@ -163,8 +163,9 @@ def test_barrier_counts_the_unseen_ground_behind_a_nose_down_beam(
     """bf_step_range: nose down, the nearest ray answers ``alt tan(ang)`` behind the
     vehicle, and the ground from there may rise at ``slope_max`` unseen; the barrier's
     clearance is lower by exactly that (the same pitch with the beam turned forward,
-    which the pull-up's loss does not see, is the reference); none without a slope walk
-    in the seabed model, where the harmonic predicts that ground."""
+    which the pull-up's loss does not see, is the reference); the same inequality solved
+    for the pitch bounds the dive; none without a slope walk in the seabed model, where
+    the harmonic predicts that ground."""
     ref = ReferenceController.from_design(default_design)
     assert ref.tracker and not ref.r_vertical
     ref.init_range(43.0, 5.0, 0.0)
@@ -173,16 +174,24 @@ def test_barrier_counts_the_unseen_ground_behind_a_nose_down_beam(
     zf = ref.eta1[0] - h_d + alt
     pitch = -0.5
 
-    def floor(mount: float, tracker: bool = True) -> float:
+    def layer(mount: float, tracker: bool = True) -> tuple[float, int, float]:
         ref.r_mount, ref.tracker = mount, tracker
         return clearance(ref, -1e9, 0, zf, 0.5, math.sin(pitch), math.cos(pitch), True,
-                         pitch)[0]
+                         pitch)
 
     ang = -pitch - ref.r_half
     want = ref.clr_gain * ref.clr_slope * alt * math.tan(ang)
-    assert floor(0.0) - floor(1.0) == pytest.approx(want, rel=1e-12)
+    assert layer(0.0)[0] - layer(1.0)[0] == pytest.approx(want, rel=1e-12)
     assert want > 0.5 * ref.clr_gain  # more than a metre of clearance at this pitch
-    assert floor(0.0, tracker=False) == floor(1.0)
+    assert layer(0.0, tracker=False)[0] == layer(1.0)[0]
+    # the same inequality as a pitch bound: the footprint at most (clr - clearance_m -
+    # band) / slope_max behind, clr the barrier's clearance without the unseen ground
+    clr = ref.clr_m + (ref.q_max - layer(1.0)[0]) / ref.clr_gain
+    room = max(0.0, clr - ref.clr_m - ref.clr_band)
+    bound = -ref.r_half - math.atan(room / (ref.clr_slope * alt))
+    assert layer(0.0)[2] == pytest.approx(bound, abs=1e-12)
+    assert alt * math.tan(-bound - ref.r_half) * ref.clr_slope == pytest.approx(room)
+    assert layer(0.0, tracker=False)[2] < -ref.theta_est_max  # none
 
 
 @needs_cc

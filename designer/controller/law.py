@@ -132,9 +132,13 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
     sth = math.sin(th)
     cth = math.cos(th)
     u = (c.V_d - eta1[1] * sth) / cth
-    q, flags = clearance(c, q, flags, zf, u, sth, cth, kf, pitch)
+    q, flags, thu = clearance(c, q, flags, zf, u, sth, cth, kf, pitch)
     up = c.k_env * (c.theta_env - th)
     lo = c.k_env * (-c.theta_env - th)
+    if kf:
+        # the unseen ground's pitch bound (safety.clearance)
+        lou = c.k_env * (thu - th)
+        lo = lou if lou > lo else lo
     if kf and not c.r_vertical and not c.outage_active:
         # the dive keeps the first echo in range (docs/capture.md)
         sl = 0.0

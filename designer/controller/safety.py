@@ -43,8 +43,9 @@ def _cell(t: float, n: int) -> tuple[int, float]:
 
 
 def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float, sth: float,
-              cth: float, kf: bool, pitch: float) -> tuple[float, int]:
-    """``q_ref`` raised by the clearance barrier, and the flags (``bf_clearance``).
+              cth: float, kf: bool, pitch: float) -> tuple[float, int, float]:
+    """``q_ref`` raised by the clearance barrier, the flags, and the unseen ground's
+    pitch bound (rad; below the pitch estimate's range when none) (``bf_clearance``).
 
     Parameters
     ----------
@@ -86,6 +87,7 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
     loss = la + g * (lb - la)
     age = c.alt_age_steps if c.alt_age_steps < c.outage_steps else c.outage_steps
     unseen = 0.0
+    alt = 0.0
     if kf and not c.r_vertical and c.tracker:
         # the unseen ground (where the seabed model lets the slope walk): nose down,
         # the nearest ray answers alt tan(ang) behind
@@ -97,10 +99,17 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
     if c.nu_last < 0.0:
         zf = zf + c.nu_last  # the last echo came shallower than the estimate predicted
     zdot = -(u * sth) + c.eta1[1] * cth
-    clr = ((zf - c.eta1[0]) + c.h_d) - loss - c.clr_rise * float(age) - unseen \
+    clr = ((zf - c.eta1[0]) + c.h_d) - loss - c.clr_rise * float(age) \
         - (c.clr_lat_rise + c.clr_lat * math.fabs(zdot))
+    thu = -c.theta_est_max - 1.0
+    if alt > 0.0:
+        # the same inequality solved for the pitch (the unseen ground's pitch bound)
+        m = (clr - c.clr_m) - c.clr_band
+        m = m / (c.clr_slope * alt) if m > 0.0 else 0.0
+        thu = (-c.r_mount - c.r_half) - math.atan(m)
+    clr = clr - unseen
     qlo = c.q_max - c.clr_gain * (clr - c.clr_m)
     if qlo > q:
         q = qlo
         flags |= c.flags["CLEARANCE"]
-    return q, flags
+    return q, flags, thu
