@@ -46,7 +46,11 @@ bounds (:func:`bound_excess`) and those of them below ``clearance_m``, the most
 reversals of a saturated ``q_ref`` in the first 60 s. The worst runs are listed
 with the command that replays each. The verdict (no contact; clearance at
 least ``clearance_m`` on every run within the bounds; item 5 on every family;
-the run count; the wall time) is computed from the runs.
+the run count; the wall time) is computed from the runs. Each contact is flown again
+by the design model's maximum pull-up from its start, with no sensor in the loop
+(:func:`~bottomfollow.designer.sim.campaign.max_pullup_altitude`): where that touches
+too, no controller could have avoided it; the count is given beside the contacts (for
+information: the verdict counts every contact).
 
 The bounds (:func:`guarantee_bounds`): with the controller's clearance layer, the
 design's ``clearance_m``, ``slope_max`` and ``largest_step_m`` (docs/clearance.md);
@@ -95,7 +99,7 @@ from bottomfollow.designer.seabed.families import FAMILY_NAMES, draw_family
 from bottomfollow.designer.seabed.grid import load_grid, random_cuts
 from bottomfollow.designer.sim import SimulationError, build_core, check_dask_address
 from bottomfollow.designer.sim import make_controller as make_setup
-from bottomfollow.designer.sim.campaign import campaign_worker
+from bottomfollow.designer.sim.campaign import campaign_worker, max_pullup_altitude
 from bottomfollow.designer.sim.dask import _core_sha, _run_dask
 from bottomfollow.designer.sim.runspec import flown_sensors
 
@@ -528,7 +532,7 @@ def judge(records: list[dict[str, Any]], seabeds: list[Seabed] | None = None) ->
     read: dict[Any, Config] = {}
     by_design: dict[Any, Bounds] = {}
     for i, r in enumerate(records):
-        cfg, sb, _, _ = simulate_inputs(Draw(**r["draw"]).argv(), read)
+        cfg, sb, opts, _ = simulate_inputs(Draw(**r["draw"]).argv(), read)
         if seabeds is not None:
             sb = seabeds[i]
         key = (cfg.name, cfg.sensor)
@@ -536,8 +540,10 @@ def judge(records: list[dict[str, Any]], seabeds: list[Seabed] | None = None) ->
             by_design[key] = guarantee_bounds(cfg)
         b = by_design[key]
         excess = bound_excess(sb, float(r["regulator"]["x_final"]), b)
+        # a contact: could any controller have kept this start off the seabed?
+        pull = max_pullup_altitude(cfg, sb, opts) if r["regulator"]["contact"] else None
         r.update({"bounds": dataclasses.asdict(b), "bound_excess_m": excess,
-                  "within_bounds": excess <= 0.0})
+                  "within_bounds": excess <= 0.0, "pullup_min_m": pull})
 
 
 def _clean(record: dict[str, Any]) -> bool:
@@ -590,7 +596,8 @@ def summarise_records(records: list[dict[str, Any]]) -> dict[str, Any]:
                  "t_altitude_min": r["regulator"]["t_altitude_min"],
                  "simple_altitude_min": r["simple"]["altitude_min"],
                  "within_bounds": r["within_bounds"], "contact": r["regulator"]["contact"],
-                 "command": r["command"]} for r in sorted(rs, key=_severity)[:WORST]]
+                 "unviable": _unviable(r), "command": r["command"]}
+                for r in sorted(rs, key=_severity)[:WORST]]
 
     worst = listed(records)
     worst_within = listed([r for r in records if r["within_bounds"]])
@@ -604,12 +611,20 @@ def summarise_records(records: list[dict[str, Any]]) -> dict[str, Any]:
             "cpu_s_runs": float(sum(r[c]["cpu_s"] for r in records
                                     for c in ("regulator", "simple"))),
             "totals": {"runs": len(records), "contacts": contacts,
+                       "contacts_unviable": sum(_unviable(r) for r in records),
                        "item5_clean_failed": [k for k, f in families.items()
                                               if not f["item5_clean"]],
                        "clean_runs": sum(f["clean_runs"] for f in families.values()),
                        "contacts_simple": sum(f["contacts_simple"] for f in families.values()),
                        "within_bounds": sum(f["within_bounds"] for f in families.values()),
                        "below_clearance_within": below, "item5_failed": item5_failed}}
+
+
+def _unviable(record: dict[str, Any]) -> bool:
+    """A contact from a start that the design's maximum pull-up does not keep off the
+    seabed (``max_pullup_altitude`` below 0): no controller could have avoided it."""
+    pull = record.get("pullup_min_m")
+    return bool(record["regulator"]["contact"]) and pull is not None and pull < 0.0
 
 
 def verdict_rows(summary: dict[str, Any], bounds: Bounds, quick: bool,
@@ -619,6 +634,8 @@ def verdict_rows(summary: dict[str, Any], bounds: Bounds, quick: bool,
     t = summary["totals"]
     rows: list[tuple[str, str, str, bool | None]] = [
         ("contacts (regulator)", f"{t['contacts']} of {t['runs']}", "0", t["contacts"] == 0),
+        ("contacts from starts that the maximum pull-up does not save (no controller could)",
+         f"{t['contacts_unviable']} of {t['contacts']}", "information", None),
         (f"clearance >= {bounds.clearance_m:g} m on the runs within the bounds",
          f"{t['below_clearance_within']} of {t['within_bounds']} below", "0 below",
          t["below_clearance_within"] == 0),
@@ -695,7 +712,9 @@ def _worst_lines(worst: list[dict[str, Any]]) -> list[str]:
                      f"t = {w['t_altitude_min']:.1f} s ({clr}, "
                      f"simple {_f(w['simple_altitude_min'])} m, "
                      f"{'within' if w['within_bounds'] else 'outside'} the bounds)"
-                     f"{', CONTACT' if w['contact'] else ''}: `{w['command']}`")
+                     f"{', CONTACT' if w['contact'] else ''}"
+                     f"{' from a start no controller saves' if w.get('unviable') else ''}"
+                     f": `{w['command']}`")
     return lines
 
 

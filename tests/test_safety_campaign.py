@@ -300,3 +300,46 @@ def test_campaign_end_to_end_writes_results_and_readme(tmp_path: Path) -> None:
     assert safety.main(["--readme", str(readme), "--out", str(out)]) == 0
     text = readme.read_text()
     assert "old" not in text and text.endswith("end\n") and "| flat | 1 |" in text
+
+
+#: A campaign draw (``python -m benchmarks.safety``, seed 1001): 1.6 m above a Monterey
+#: canyon wall of about 40 deg, nose down 27.6 deg. The regulator commands the full
+#: pull-up from t = 0 and still touches.
+CANYON_START = ("real_seabed --seabed monterey_canyon_grid.npz:1493.87,1539.76:1300.76,"
+                "1591.81 --sensor psa916 --t-final 200 --seed 845454742 --altitude0 1.61 "
+                "--pitch0 -27.6 --ping-rate 5 --current 0.0311 --no-ahrs --latency-error 0.988 "
+                "--dropouts 0.3 --outliers 0.03 --outlier-size 10")
+
+
+def test_max_pullup_tells_a_start_no_controller_saves() -> None:
+    """The design model's maximum pull-up from the start: over a level seabed it keeps
+    the start's altitude; from the canyon draw it touches (no controller could have
+    avoided that contact); from 4 m and level over the same wall it keeps off it."""
+    from bottomfollow.designer.sim.campaign import max_pullup_altitude
+
+    cfg, sb, opts, _ = simulate_inputs(CANYON_START.split(), {})
+    assert max_pullup_altitude(cfg, sb, opts) < 0.0
+    level = CANYON_START.replace("--altitude0 1.61 --pitch0 -27.6", "--altitude0 4 --pitch0 0")
+    cfg, sb, opts, _ = simulate_inputs(level.split(), {})
+    assert 2.0 < max_pullup_altitude(cfg, sb, opts) < 4.0
+    cfg, sb, opts, _ = simulate_inputs("real_seabed --seabed family:flat --altitude0 5".split(), {})
+    assert max_pullup_altitude(cfg, sb, opts) == pytest.approx(5.0, abs=1e-9)
+
+
+def test_unviable_contacts_are_counted_apart() -> None:
+    """Only a contact whose maximum pull-up touches too counts as unviable; the verdict
+    row is information, and the contact verdict still counts every contact."""
+    def rec(contact: bool, pull: float | None) -> dict[str, Any]:
+        return {"regulator": {"contact": contact}, "pullup_min_m": pull}
+
+    assert safety._unviable(rec(True, -0.4))
+    assert not safety._unviable(rec(True, 0.3))
+    assert not safety._unviable(rec(False, None))
+    assert not safety._unviable(rec(True, None))
+    totals = {"runs": 10, "contacts": 2, "contacts_unviable": 1, "below_clearance_within": 0,
+              "within_bounds": 10, "item5_failed": [], "item5_clean_failed": [],
+              "clean_runs": 3}
+    rows = safety.verdict_rows({"totals": totals, "cpu_s_runs": 1.0},
+                               safety.Bounds(2.0, 22.5, 2.0, "test"), True, 1.0)
+    assert rows[0][3] is False
+    assert rows[1][1] == "1 of 2" and rows[1][3] is None

@@ -22,22 +22,31 @@ one row per control step, so the specs must have ``log_every = 1``):
     the control steps at which ``|q_ref| >= q_max (1 - 1e-9)`` (issue 19, item 3).
 ``cpu_s``
     Processor time of the run (packing, the C core and these figures; s).
+
+:func:`max_pullup_altitude` flies, from a run's start, the design model's maximum
+pull-up with no sensor in the loop: whether any controller could have kept that
+start off the seabed.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from typing import Any
 
 import numpy as np
 
+from ..config import Config
+from ..seabed import Seabed
+from .controllers import make_controller
 from .core import build_core, run_c
 from .dask import _core_sha
 from .layout import LOG_COLUMNS, P
+from .loop import run_python
 from .metrics import finish_metrics
-from .runspec import RunSpec, build_spec
-from .scenario import SimulationError
+from .runspec import RunSpec, build_spec, flown_sensors
+from .scenario import SimOptions, SimulationError
 
 #: The per-run metrics a campaign keeps (of :func:`~.metrics.finish_metrics`).
 KEPT_METRICS = ("altitude_min", "theta_max_deg", "converged", "contact", "t_contact",
@@ -47,6 +56,44 @@ KEPT_METRICS = ("altitude_min", "theta_max_deg", "converged", "contact", "t_cont
 REVERSAL_WINDOW_S = 60.0
 
 _COL = {name: i for i, name in enumerate(LOG_COLUMNS)}
+
+#: How long the maximum pull-up of :func:`max_pullup_altitude` is flown (s).
+PULLUP_S = 20.0
+
+
+class _PullUp:
+    """``q_ref = min(q_max, k_env (theta_env - theta))`` on the true pitch, ``u_ref = V_d``."""
+
+    uses_pitch = True
+
+    def __init__(self, cfg: Config) -> None:
+        self.q_max = float(cfg.limits.q_max)
+        self.k_env = float(cfg.safety.k_env)
+        self.theta_env = math.radians(float(cfg.limits.theta_max_deg)
+                                      - float(cfg.safety.pitch_margin_deg))
+        self.V_d = float(cfg.mission.V_d)
+        self.pitch = 0.0
+
+    def set_pitch(self, pitch: float) -> None:
+        self.pitch = pitch
+
+    def init(self, depth: float, altitude: float) -> None:
+        """Nothing to initialise (no sensor is read)."""
+
+    def step(self, depth: float, altitude: float, fresh: int) -> tuple[float, float, int]:
+        return self.V_d, min(self.q_max, self.k_env * (self.theta_env - self.pitch)), 0
+
+
+def max_pullup_altitude(cfg: Config, seabed: Seabed, options: SimOptions) -> float:
+    """The lowest true altitude (m) of the design model's maximum pull-up from the run's
+    start, over :data:`PULLUP_S` s: ``q_ref = q_max`` from ``t = 0``, capped by the pitch
+    envelope (``k_env``, ``theta_max_deg - pitch_margin_deg``) on the true pitch, at the
+    survey speed, in the run's plant, current and disturbances, no sensor in the loop.
+    Below 0, no controller keeps that start off the seabed (Python loop)."""
+    o = dataclasses.replace(options, t_final=PULLUP_S, t_ss=None, log_dt=cfg.sampling.dt_control)
+    setup = make_controller("simple", cfg, need_c=False, sensor=flown_sensors(cfg, o))
+    _, log = run_python(build_spec(cfg, seabed, "simple", o, setup.params), _PullUp(cfg))
+    return float(np.min(log[:, _COL["z_s"]] - log[:, _COL["z"]]))
 
 
 def clearance_figures(log: np.ndarray, clearance_m: float, q_max: float) -> dict[str, Any]:
