@@ -1383,6 +1383,15 @@ static uint32_t bf_clr_cell(bf_real t, uint32_t n, bf_real *f)
     return i;
 }
 
+/* The nose-down pitch (rad) at which the cone's nearest ray lands room / slope behind the
+   vehicle over the estimated seabed alt below it: ground rising at slope from there eats
+   at most room (m); level flight with the beam's edge vertical when there is no room. */
+static bf_real bf_footprint_pitch(bf_real room, bf_real slope, bf_real alt)
+{
+    bf_real r = (room > BF_R(0.0) && alt > BF_R(0.0)) ? room / (slope * alt) : BF_R(0.0);
+    return (-BF_MOUNT - BF_HALF_BEAM) - BF_ATAN(r);
+}
+
 /* The clearance barrier: the clearance a maximum pull-up started now keeps, predicted
    from the seabed below zf (floor_sigmas std shallower), the pull-up's loss from the
    pitch (the AHRS's, else eta_theta) and the rise ahead, the seabed's possible rise since the last sample
@@ -1450,9 +1459,7 @@ static bf_real bf_clearance(const bf_controller *c, bf_real q, uint32_t *flags, 
         /* the same inequality solved for the pitch: the nearest ray's footprint at
            most (clr - clearance_m - band) / BF_CLR_SLOPE behind, as a pitch bound
            through k_env (smooth, where the barrier's band is steep in the pitch) */
-        bf_real m = (clr - BF_CLEARANCE_M) - BF_CLR_BAND;
-        m = (m > BF_R(0.0)) ? m / (BF_CLR_SLOPE * alt) : BF_R(0.0);
-        *thu = (-BF_MOUNT - BF_HALF_BEAM) - BF_ATAN(m);
+        *thu = bf_footprint_pitch((clr - BF_CLEARANCE_M) - BF_CLR_BAND, BF_CLR_SLOPE, alt);
     }
     clr = clr - unseen;
     qlo = BF_Q_MAX - BF_CLR_GAIN * (clr - BF_CLEARANCE_M);
@@ -1654,14 +1661,12 @@ static int bf_back(bf_controller *c, uint32_t flags, int reinit, int kf, int pit
                steepest the vehicle climbs); the nearest ray's footprint stays within
                (alt - clearance - loss) / BF_CLR_TOP behind, the loss a pull-up from
                this pitch takes against that rise (docs/capture.md) */
-            bf_real fc, mrg, thu, lou;
+            bf_real fc, room, lou;
             uint32_t ic = bf_clr_cell(((pitch_ok ? pitch : th) - BF_CLR_THETA0) * BF_CLR_INV_DTH,
                                       BF_CLR_N, &fc);
-            mrg = (alt - BF_CLEARANCE_M) - (bf_clr_loss[BF_CLR_NS - 1u][ic]
+            room = (alt - BF_CLEARANCE_M) - (bf_clr_loss[BF_CLR_NS - 1u][ic]
                 + fc * (bf_clr_loss[BF_CLR_NS - 1u][ic + 1u] - bf_clr_loss[BF_CLR_NS - 1u][ic]));
-            mrg = (mrg > BF_R(0.0) && alt > BF_R(0.0)) ? mrg / (BF_CLR_TOP * alt) : BF_R(0.0);
-            thu = (-BF_MOUNT - BF_HALF_BEAM) - BF_ATAN(mrg);
-            lou = BF_K_ENV * (thu - th);
+            lou = BF_K_ENV * (bf_footprint_pitch(room, BF_CLR_TOP, alt) - th);
             lo = (lou > lo) ? lou : lo;
         }
         gam = (sl < BF_R(0.0)) ? BF_ATAN(sl) : BF_R(0.0);

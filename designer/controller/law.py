@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from .safety import _cell, clearance
+from .safety import clearance, clr_cell, footprint_pitch
 
 if TYPE_CHECKING:
     from .reference import ReferenceController
@@ -148,13 +148,11 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
         if not c.captured:
             # the unseen ground: before the capture the nearest ray's footprint stays
             # within (alt - clearance - loss) / slope_top behind the vehicle
-            ic, fc = _cell(((pitch if c._pitch_ok(pitch) else th) - c.clr_theta0)
-                           * c.clr_inv_dth, c.clr_n)
+            ic, fc = clr_cell(((pitch if c._pitch_ok(pitch) else th) - c.clr_theta0)
+                              * c.clr_inv_dth, c.clr_n)
             top = c.clr_loss[c.clr_ns - 1]
-            mrg = (alt - c.clr_m) - (top[ic] + fc * (top[ic + 1] - top[ic]))
-            mrg = mrg / (c.clr_top * alt) if mrg > 0.0 and alt > 0.0 else 0.0
-            thu = (-c.r_mount - c.r_half) - math.atan(mrg)
-            lou = c.k_env * (thu - th)
+            room = (alt - c.clr_m) - (top[ic] + fc * (top[ic + 1] - top[ic]))
+            lou = c.k_env * (footprint_pitch(c, room, c.clr_top, alt) - th)
             lo = lou if lou > lo else lo
         gam = math.atan(sl) if sl < 0.0 else 0.0  # a falling seabed is not credited
         xr = alt / c.r_max

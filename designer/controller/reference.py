@@ -247,7 +247,6 @@ class ReferenceController:
         self.clr_slope0 = float(cl["slope0"])
         self.clr_inv_ds = float(cl["inv_dslope"])
         self.clr_rise = float(cl["rise_per_step"])
-        self.clr_band = float(cl["band_m"])
         self.clr_top, self.clr_band = float(cl["slope_top"]), float(cl["band_m"])
         self.clr_lat_rise = float(cl["lat_rise"])
         self.clr_lat = float(cl["latency_margin_s"])

@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from .reference import ReferenceController
 
 
-def _cell(t: float, n: int) -> tuple[int, float]:
+def clr_cell(t: float, n: int) -> tuple[int, float]:
     """The table cell of the fractional index ``t`` over ``n`` points, clamped to the table
     (NaN: the first), and the fraction within it (``bf_clr_cell``)."""
     if not t >= 0.0:
@@ -40,6 +40,15 @@ def _cell(t: float, n: int) -> tuple[int, float]:
     if i > n - 2:
         i = n - 2
     return i, t - float(i)
+
+
+def footprint_pitch(c: ReferenceController, room: float, slope: float, alt: float) -> float:
+    """The nose-down pitch (rad) at which the cone's nearest ray lands ``room / slope``
+    behind the vehicle over the estimated seabed ``alt`` below it: ground rising at
+    ``slope`` from there eats at most ``room`` (m) (``bf_footprint_pitch``; level flight
+    with the beam's edge vertical when there is no room)."""
+    r = room / (slope * alt) if room > 0.0 and alt > 0.0 else 0.0
+    return (-c.r_mount - c.r_half) - math.atan(r)
 
 
 def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float, sth: float,
@@ -63,7 +72,7 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
         AHRS pitch (rad; NaN: none).
     """
     th = pitch if c._pitch_ok(pitch) else c.eta1[2]
-    i, f = _cell((th - c.clr_theta0) * c.clr_inv_dth, c.clr_n)
+    i, f = clr_cell((th - c.clr_theta0) * c.clr_inv_dth, c.clr_n)
     # the rise ahead: the estimated slope below (raised floor_sigmas std), at most
     # slope_max steeper, and no steeper than the larger of the two
     n = c.n_xi
@@ -79,7 +88,7 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
     hi = su if su > c.clr_slope else c.clr_slope
     if hi < rise:
         rise = hi
-    j, g = _cell((rise - c.clr_slope0) * c.clr_inv_ds, c.clr_ns)
+    j, g = clr_cell((rise - c.clr_slope0) * c.clr_inv_ds, c.clr_ns)
     r0 = c.clr_loss[j]
     r1 = c.clr_loss[j + 1]
     la = r0[i] + f * (r0[i + 1] - r0[i])
@@ -104,9 +113,7 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
     thu = -c.theta_est_max - 1.0
     if alt > 0.0:
         # the same inequality solved for the pitch (the unseen ground's pitch bound)
-        m = (clr - c.clr_m) - c.clr_band
-        m = m / (c.clr_slope * alt) if m > 0.0 else 0.0
-        thu = (-c.r_mount - c.r_half) - math.atan(m)
+        thu = footprint_pitch(c, (clr - c.clr_m) - c.clr_band, c.clr_slope, alt)
     clr = clr - unseen
     qlo = c.q_max - c.clr_gain * (clr - c.clr_m)
     if qlo > q:
