@@ -25,15 +25,17 @@ from bottomfollow.designer.controller.reference import ReferenceController
 from bottomfollow.designer.design import run_design
 from bottomfollow.designer.sim import simulate
 
-#: 6.5 m sand waves of 1.46 m (slopes of 55 deg) under ``real_seabed``'s one harmonic
-#: over 100 m, two pings a second with 1 s of latency, 30 % dropouts and 3 % outliers
-#: (a campaign draw, ``python -m benchmarks.safety``): the harmonic estimate reaches
-#: the box's half-width and the bound projects it back (a few hundred periods). (The
-#: 12-m draw this test flew before no longer reaches it since the unseen-ground term
-#: of the clearance layer, docs/clearance.md.)
-SANDWAVES = ("real_seabed --seabed family:sandwaves:depth=60,length=200,spacing=0.25,"
+#: 6.5 m sand waves of 1.46 m (slopes of 55 deg) under ``paper_sinusoid``'s one
+#: harmonic over 100 m, whose prior is the box itself (a known harmonic: no reversion,
+#: so no stationary variance below it), two pings a second with 1 s of latency, 30 %
+#: dropouts and 3 % outliers (a campaign draw, ``python -m benchmarks.safety``, on the
+#: paper's design): the harmonic estimate reaches the box's half-width and the bound
+#: projects it back (a few hundred periods in 60 s). (``real_seabed`` flew this draw
+#: before its prior became the seabed model's stationary variance, 0.8 m of std,
+#: docs/seabed-model.md; it no longer reaches the box.)
+SANDWAVES = ("paper_sinusoid --seabed family:sandwaves:depth=60,length=200,spacing=0.25,"
              "wavelength=6.49807,amplitude=1.45575,seed=255094 --sensor imagenex852 "
-             "--t-final 220 --seed 603369328 --altitude0 7.11 --pitch0 -8.6 --ping-rate 2 "
+             "--t-final 60 --seed 603369328 --altitude0 7.11 --pitch0 -8.6 --ping-rate 2 "
              "--current -0.0434 --latency 1 --dropouts 0.3 --outliers 0.03 --outlier-size 10")
 
 

@@ -10,19 +10,24 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import shlex
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import needs_cc
 
 from bottomfollow.designer.cli import main
+from bottomfollow.designer.cli.sim import simulate_inputs
 from bottomfollow.designer.config import default_config, load_config
+from bottomfollow.designer.design import run_design
 from bottomfollow.designer.design.range_observer import range_params
 from bottomfollow.designer.instruments import from_config, ping_steps
 from bottomfollow.designer.model import build_model
 from bottomfollow.designer.seabed.analysis import roughness_fit
 from bottomfollow.designer.seabed.relief import Spectrum
+from bottomfollow.designer.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -64,6 +69,18 @@ def test_q_and_r_follow_from_the_model(N: int, beta: float) -> None:
     assert math.sqrt(abs(np.linalg.det(blk))) == pytest.approx(
         math.exp(-sb.harmonic_reversion * dx), rel=1e-13)
     assert phi[0, 0] == 1.0
+    # the prior: the mean within the design's amplitude, each harmonic coefficient the
+    # Gauss-Markov process's stationary variance (a sum of its damped increments over
+    # 4e6 periods, not the closed form) where that is inside the box
+    rho2 = math.exp(-2.0 * sb.harmonic_reversion * dx)
+    stat = 1.0 / (1.0 - rho2)
+    assert float(np.sum(rho2 ** np.arange(4_000_000))) == pytest.approx(stat, rel=1e-12)
+    assert rp["p0"][0] == cfg.exo.amplitude ** 2
+    for i in range(1, N + 1):
+        box = (cfg.half_width / i) ** 2
+        for j in (2 * i - 1, 2 * i):
+            assert rp["p0"][j] == pytest.approx(min(box, want[j] * stat), rel=1e-9)
+    assert rp["p0"][1] < 0.01 * (cfg.half_width ** 2)  # the model's, not the box's
     # R: the roughness variance (numerical integral of C k^-beta over the band above the
     # exo-system's and the closed loop's: the slowest pole of A_p + B_p K of Table 2's K),
     # as the long-run variance of its AR(1) samples, plus the sensor's
@@ -108,6 +125,8 @@ def test_the_sinusoid_states_only_its_model() -> None:
     cfg = load_config("paper_sinusoid")
     rp = _rp(cfg)
     assert rp["q_dt"] == [0.0, 0.0, 0.0] and not rp["tracker"]
+    # no reversion, no stationary spread: the prior is the design's box
+    assert rp["p0"] == [cfg.exo.amplitude ** 2] + [cfg.half_width ** 2] * 2
     assert rp["Phi"][1][1] == pytest.approx(math.cos(0.2 * cfg.mission.V_d
                                                      * cfg.sampling.dt_control), rel=1e-14)
 
@@ -151,3 +170,27 @@ def test_bad_seabed_config_is_exit_2(line: str, field: str, tmp_path: Path,
     err = capsys.readouterr().err
     assert code == 2 and field in err
     assert not (tmp_path / "o").exists()
+
+
+@needs_cc
+def test_the_prior_after_an_outage_pull_up_on_a_flat_seabed() -> None:
+    """A campaign draw (``python -m benchmarks.safety``, the flat family): a dropout
+    burst at 98 s, the outage's pull-up to 45 deg nose up, the re-seed, and then every
+    echo lands 5-8 m ahead. With the box as the harmonics' prior one pair of echoes set
+    a 32-deg slope and the depth below, its extrapolation, ran 7 m shallow (e_ss_inf
+    7.95 m); with the seabed model's stationary variance the estimate stays on the flat
+    seabed and the vehicle returns to its altitude."""
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(FLAT_OUTAGE), {})
+    r = simulate(cfg, sb, "regulator", opts, design=run_design(cfg), backend="c")
+    assert not r.metrics["contact"]
+    assert r.metrics["e_ss_inf"] < 0.2
+    L = r.log
+    after = L["t"] >= 100.0
+    est_err = np.abs(L["z_s_est"][after] - L["z_s"][after])
+    assert float(np.max(est_err)) < 2.0  # 1.04 m; with the box as the prior, 7 m
+
+
+FLAT_OUTAGE = ("real_seabed --seabed family:flat:depth=60,length=200,spacing=0.25 "
+               "--sensor imagenex852 --t-final 200 --seed 452658610 --altitude0 2.05 "
+               "--pitch0 -5.2 --ping-rate 6.25 --current 0.0267 --no-ahrs --latency 0.5 "
+               "--dropout-burst 3.58 --burst-interval 30 --outliers 0.03 --outlier-size 10")

@@ -97,7 +97,7 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         become steps of ``q_ref`` at any ping rate), ``Phi`` (``exp(S dt)`` with the
         harmonic blocks damped by ``exp(-seabed.harmonic_reversion V_d dt)``, row-major
         nested lists), ``q_dt`` (diagonal of ``Q dt``, m^2), ``p0`` (diagonal of the
-        initial covariance, m^2), ``Omega`` (harmonic wavenumbers, rad/m), ``damp_m``
+        prior covariance at a (re)seed, m^2; docs/seabed-model.md, the prior), ``Omega`` (harmonic wavenumbers, rad/m), ``damp_m``
         (``seabed.harmonic_reversion``, 1/m: the damping of the harmonics per metre the
         sample lies ahead or behind, as in ``Phi``),
         ``sigma0`` (m), ``sigma_rel`` (-), ``floor_sigmas``, ``gate_sigmas``,
@@ -135,10 +135,15 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         Phi[b, a] = -(rho * math.sin(w))
         Phi[b, b] = rho * math.cos(w)
     q_dt = list(noise.q_dt)
+    # the prior at a (re)seed: the mean depth within the design's amplitude; each
+    # harmonic coefficient within the box (harmonic i: 1/i of it), or the seabed
+    # model's stationary variance q / (1 - rho^2) where the harmonics revert and that
+    # is smaller (docs/seabed-model.md)
     p0 = [float(cfg.exo.amplitude) ** 2]
     for i in range(N):
         hw_i = hw / (i + 1)
-        p0 += [hw_i * hw_i] * 2
+        for q in q_dt[1 + 2 * i:3 + 2 * i]:
+            p0.append(min(hw_i * hw_i, q / (1.0 - rho * rho)) if rho < 1.0 else hw_i * hw_i)
     pencil = e.n_rays == 1
     # the direction the echo is placed with: the observer's pitch estimate without
     # an AHRS; with one, its noise and bias, never less than the answering-direction
