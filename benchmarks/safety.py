@@ -50,7 +50,10 @@ the run count; the wall time) is computed from the runs. Each contact is flown a
 by the design model's maximum pull-up from its start, with no sensor in the loop
 (:func:`~bottomfollow.designer.sim.campaign.max_pullup_altitude`): where that touches
 too, no controller could have avoided it; the count is given beside the contacts (for
-information: the verdict counts every contact).
+information: the verdict counts every contact). So is each run within the bounds whose
+clearance falls below ``clearance_m``: where the maximum pull-up from its start goes
+below ``clearance_m`` too (a start low and nose down), no controller could have kept
+it there; that count is given beside the clearance check (information again).
 
 The bounds (:func:`guarantee_bounds`): with the controller's clearance layer, the
 design's ``clearance_m``, ``slope_max`` and ``largest_step_m`` (docs/clearance.md);
@@ -540,10 +543,19 @@ def judge(records: list[dict[str, Any]], seabeds: list[Seabed] | None = None) ->
             by_design[key] = guarantee_bounds(cfg)
         b = by_design[key]
         excess = bound_excess(sb, float(r["regulator"]["x_final"]), b)
-        # a contact: could any controller have kept this start off the seabed?
-        pull = max_pullup_altitude(cfg, sb, opts) if r["regulator"]["contact"] else None
+        # a contact, or a run within the bounds below clearance_m: could any controller
+        # have kept this start off the seabed, or above clearance_m?
+        pull = (max_pullup_altitude(cfg, sb, opts)
+                if r["regulator"]["contact"] or (excess <= 0.0 and _below(r, b.clearance_m))
+                else None)
         r.update({"bounds": dataclasses.asdict(b), "bound_excess_m": excess,
                   "within_bounds": excess <= 0.0, "pullup_min_m": pull})
+
+
+def _below(record: dict[str, Any], clearance_m: float) -> bool:
+    """The regulator's clearance below ``clearance_m`` (or never reached)."""
+    c = record["regulator"]["clearance"]
+    return c is None or c < clearance_m
 
 
 def _clean(record: dict[str, Any]) -> bool:
@@ -570,8 +582,7 @@ def summarise_records(records: list[dict[str, Any]]) -> dict[str, Any]:
         reg_clean = min((r["regulator"]["altitude_min"] for r in clean), default=None)
         simple_clean = min((r["simple"]["altitude_min"] for r in clean), default=None)
         within = [r for r in rs if r["within_bounds"]]
-        below = [r for r in within if r["regulator"]["clearance"] is None
-                 or r["regulator"]["clearance"] < r["bounds"]["clearance_m"]]
+        below = [r for r in within if _below(r, r["bounds"]["clearance_m"])]
         families[fam] = {
             "runs": len(rs),
             "contacts": sum(bool(r["regulator"]["contact"]) for r in rs),
@@ -586,6 +597,7 @@ def summarise_records(records: list[dict[str, Any]]) -> dict[str, Any]:
             "clearance_p1": _quantile((r["regulator"]["clearance"] for r in rs), 0.01),
             "clearance_min_simple": _quantile((r["simple"]["clearance"] for r in rs), 0.0),
             "within_bounds": len(within), "below_clearance_within": len(below),
+            "below_clearance_start": sum(_start_limited(r) for r in below),
             "converged": sum(bool(r["regulator"]["converged"]) for r in rs),
             "q_reversals_max": max(r["regulator"]["q_reversals_60s"] for r in rs),
         }
@@ -596,7 +608,8 @@ def summarise_records(records: list[dict[str, Any]]) -> dict[str, Any]:
                  "t_altitude_min": r["regulator"]["t_altitude_min"],
                  "simple_altitude_min": r["simple"]["altitude_min"],
                  "within_bounds": r["within_bounds"], "contact": r["regulator"]["contact"],
-                 "unviable": _unviable(r), "command": r["command"]}
+                 "unviable": _unviable(r), "start_limited": _start_limited(r),
+                 "command": r["command"]}
                 for r in sorted(rs, key=_severity)[:WORST]]
 
     worst = listed(records)
@@ -617,7 +630,10 @@ def summarise_records(records: list[dict[str, Any]]) -> dict[str, Any]:
                        "clean_runs": sum(f["clean_runs"] for f in families.values()),
                        "contacts_simple": sum(f["contacts_simple"] for f in families.values()),
                        "within_bounds": sum(f["within_bounds"] for f in families.values()),
-                       "below_clearance_within": below, "item5_failed": item5_failed}}
+                       "below_clearance_within": below,
+                       "below_clearance_start": sum(f.get("below_clearance_start", 0)
+                                                    for f in families.values()),
+                       "item5_failed": item5_failed}}
 
 
 def _unviable(record: dict[str, Any]) -> bool:
@@ -625,6 +641,16 @@ def _unviable(record: dict[str, Any]) -> bool:
     seabed (``max_pullup_altitude`` below 0): no controller could have avoided it."""
     pull = record.get("pullup_min_m")
     return bool(record["regulator"]["contact"]) and pull is not None and pull < 0.0
+
+
+def _start_limited(record: dict[str, Any]) -> bool:
+    """A run below ``clearance_m`` from a start whose maximum pull-up goes below it too
+    (``max_pullup_altitude``, computed by :func:`judge` for such runs): no controller
+    could have kept that start at ``clearance_m``."""
+    pull = record.get("pullup_min_m")
+    clr = (record.get("bounds") or {}).get("clearance_m")
+    return (pull is not None and clr is not None and pull < clr
+            and _below(record, float(clr)))
 
 
 def verdict_rows(summary: dict[str, Any], bounds: Bounds, quick: bool,
@@ -639,6 +665,10 @@ def verdict_rows(summary: dict[str, Any], bounds: Bounds, quick: bool,
         (f"clearance >= {bounds.clearance_m:g} m on the runs within the bounds",
          f"{t['below_clearance_within']} of {t['within_bounds']} below", "0 below",
          t["below_clearance_within"] == 0),
+        ("of them, from starts whose maximum pull-up goes below clearance_m too "
+         "(no controller could keep it)",
+         f"{t.get('below_clearance_start', 0)} of {t['below_clearance_within']}",
+         "information", None),
         (f"item 5: lowest altitude >= simple's - {ITEM5_MARGIN_M:g} m on every family",
          "every family" if not t["item5_failed"] else "failed: " + ", ".join(t["item5_failed"]),
          "every family", not t["item5_failed"]),
@@ -703,6 +733,9 @@ def markdown(payload: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+_START_NOTE = " from a start no controller keeps at clearance_m"
+
+
 def _worst_lines(worst: list[dict[str, Any]]) -> list[str]:
     lines = []
     for w in worst:
@@ -714,6 +747,7 @@ def _worst_lines(worst: list[dict[str, Any]]) -> list[str]:
                      f"{'within' if w['within_bounds'] else 'outside'} the bounds)"
                      f"{', CONTACT' if w['contact'] else ''}"
                      f"{' from a start no controller saves' if w.get('unviable') else ''}"
+                     f"{_START_NOTE if w.get('start_limited') and not w['contact'] else ''}"
                      f": `{w['command']}`")
     return lines
 

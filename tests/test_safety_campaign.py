@@ -343,3 +343,25 @@ def test_unviable_contacts_are_counted_apart() -> None:
                                safety.Bounds(2.0, 22.5, 2.0, "test"), True, 1.0)
     assert rows[0][3] is False
     assert rows[1][1] == "1 of 2" and rows[1][3] is None
+
+
+def test_start_limited_clearance_is_counted_apart() -> None:
+    """A run within the bounds below clearance_m counts as start-limited only when the
+    maximum pull-up from its start goes below clearance_m too; the row beside the
+    clearance check is information, and that check still counts every such run."""
+    def rec(clearance: float | None, pull: float | None) -> dict[str, Any]:
+        return {"regulator": {"contact": False, "clearance": clearance},
+                "pullup_min_m": pull, "bounds": {"clearance_m": 2.0}}
+
+    assert safety._start_limited(rec(1.4, 1.6))
+    assert not safety._start_limited(rec(1.4, 2.3))  # the start allowed it: the controller's
+    assert not safety._start_limited(rec(2.5, 1.6))  # not below clearance_m
+    assert not safety._start_limited(rec(1.4, None))  # never flown by the pull-up
+    assert safety._start_limited(rec(None, 1.0))  # never reached clearance_m
+    totals = {"runs": 10, "contacts": 0, "contacts_unviable": 0, "below_clearance_within": 3,
+              "below_clearance_start": 2, "within_bounds": 10, "item5_failed": [],
+              "item5_clean_failed": [], "clean_runs": 3}
+    rows = safety.verdict_rows({"totals": totals, "cpu_s_runs": 1.0},
+                               safety.Bounds(2.0, 22.5, 2.0, "test"), True, 1.0)
+    assert rows[2][1] == "3 of 10 below" and rows[2][3] is False
+    assert rows[3][1] == "2 of 3" and rows[3][3] is None
