@@ -172,6 +172,21 @@ def test_bad_seabed_config_is_exit_2(line: str, field: str, tmp_path: Path,
     assert not (tmp_path / "o").exists()
 
 
+def test_the_tracker_slope_prior_is_the_guarantee_bound() -> None:
+    """The tracker's slope (a random walk: no stationary spread) starts uniform within the
+    guarantee's slope bound, std ``slope_max / sqrt 3``; the key overrides it."""
+    base = load_config("real_seabed")
+    theta_max = math.radians(base.limits.theta_max_deg)
+    assert base.safety.slope_max is None and base.range_observer.tracker_slope_sigma is None
+    assert _rp(base)["trk_p0"][1] == pytest.approx(math.tan(theta_max / 2) ** 2 / 3.0,
+                                                   rel=1e-14)
+    given = dataclasses.replace(base, safety=dataclasses.replace(base.safety, slope_max=0.3))
+    assert _rp(given)["trk_p0"][1] == pytest.approx(0.09 / 3.0, rel=1e-14)
+    over = dataclasses.replace(base, range_observer=dataclasses.replace(
+        base.range_observer, tracker_slope_sigma=0.5))
+    assert _rp(over)["trk_p0"][1] == 0.25
+
+
 @needs_cc
 def test_the_prior_after_an_outage_pull_up_on_a_flat_seabed() -> None:
     """A campaign draw (``python -m benchmarks.safety``, the flat family): a dropout

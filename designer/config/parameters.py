@@ -335,7 +335,8 @@ PARAMETERS: tuple[Parameter, ...] = (
        "wander over one horizon", REACH, "BF_SPEED_Q_DT"),
     _c("range_observer.speed_max", "-", "(0, 0.5]", "bound of |delta|", REACH, "BF_SPEED_MAX"),
     _c("range_observer.tracker_slope_sigma", "-", "(0, 10]", "initial std of the tracker's "
-       "slope", REACH, "bf_trk_p0"),
+       "slope (none: safety.slope_max / sqrt 3, the guarantee's slope bound as uniform)",
+       REACH, "bf_trk_p0"),
     _c("range_observer.tracker_shrink", "-", "[0, 100]", "the law's slope s^3 / (s^2 + "
        "shrink^2 P_ss): a slope within about this many std of zero is taken as none (0: s, "
        "the limit)", REACH, "BF_TRK_SHRINK2"),

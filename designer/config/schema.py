@@ -406,8 +406,10 @@ class RangeObserver:
         Variance (-) by which ``delta`` may wander over one horizon ``T_x``.
     speed_max : float
         Bound of ``|delta|`` (-).
-    tracker_slope_sigma : float
-        Initial standard deviation of the tracker's slope (-).
+    tracker_slope_sigma : float or None
+        Initial standard deviation of the tracker's slope (-). ``None``: the
+        guarantee's slope bound taken as uniform, ``safety.slope_max / sqrt 3`` (the
+        slope is a random walk, with no stationary spread to start from).
     tracker_shrink : float
         The law takes the tracker's slope ``s`` shrunk towards zero as
         ``s^3 / (s^2 + tracker_shrink^2 P_ss)`` (``P_ss`` its variance): a slope within
@@ -423,7 +425,7 @@ class RangeObserver:
     speed_sigma: float = 0.01
     speed_process_gain: float = 1.0e-7
     speed_max: float = 0.1
-    tracker_slope_sigma: float = 0.5
+    tracker_slope_sigma: float | None = None
     tracker_shrink: float = 1.0
 
 

@@ -210,7 +210,7 @@ def validate(cfg: Config) -> None:
     if not 0.0 <= ro.tracker_shrink <= 100.0:
         raise ConfigError("range_observer.tracker_shrink",
                           f"must be in [0, 100], got {ro.tracker_shrink:g}")
-    if not 0.0 < ro.tracker_slope_sigma <= 10.0:
+    if ro.tracker_slope_sigma is not None and not 0.0 < ro.tracker_slope_sigma <= 10.0:
         raise ConfigError("range_observer.tracker_slope_sigma",
                           f"must be in (0, 10], got {ro.tracker_slope_sigma:g}")
     for name in ("speed_sigma", "speed_process_gain"):

@@ -101,6 +101,13 @@ def default_slope(cfg: Config) -> float:
     return math.tan(0.5 * math.radians(float(cfg.limits.theta_max_deg)))
 
 
+def slope_bound(cfg: Config) -> float:
+    """The guarantee's seabed slope bound (-): ``[safety] slope_max``, else
+    :func:`default_slope`."""
+    sf = cfg.safety
+    return default_slope(cfg) if sf.slope_max is None else float(sf.slope_max)
+
+
 def pullup_loss(theta0: Any, *, V_d: float, fp: list[float], q_max: float, lam_q: float,
                 theta_env: float, k_env: float, u_max: float, slope: Any, tau: float,
                 dt: float = DT_PULLUP, horizon: float = HORIZON_S) -> np.ndarray:
@@ -224,7 +231,7 @@ def clearance_params(cfg: Config, dt: float) -> dict[str, Any]:
     V_d = float(cfg.mission.V_d)
     lim = cfg.limits
     clr = default_clearance(cfg) if sf.clearance_m is None else float(sf.clearance_m)
-    slope = default_slope(cfg) if sf.slope_max is None else float(sf.slope_max)
+    slope = slope_bound(cfg)
     tau = dt
     theta_env = math.radians(float(lim.theta_max_deg) - float(sf.pitch_margin_deg))
     theta_est_max = math.radians(max(THETA_EST_MAX_DEG, float(lim.theta_max_deg)))

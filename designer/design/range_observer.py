@@ -61,6 +61,7 @@ from ..config import Config
 from ..config.parameters import constant
 from ..instruments import from_config, history_length, ping_steps
 from ..regulator import linear_regulator
+from .clearance import slope_bound
 from .seabed_model import seabed_noise
 
 #: Floor of the covariance's diagonal (m^2): keeps it positive in single precision
@@ -97,7 +98,8 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         become steps of ``q_ref`` at any ping rate), ``Phi`` (``exp(S dt)`` with the
         harmonic blocks damped by ``exp(-seabed.harmonic_reversion V_d dt)``, row-major
         nested lists), ``q_dt`` (diagonal of ``Q dt``, m^2), ``p0`` (diagonal of the
-        prior covariance at a (re)seed, m^2; docs/seabed-model.md, the prior), ``Omega`` (harmonic wavenumbers, rad/m), ``damp_m``
+        prior covariance at a (re)seed, m^2; docs/seabed-model.md, the prior),
+        ``Omega`` (harmonic wavenumbers, rad/m), ``damp_m``
         (``seabed.harmonic_reversion``, 1/m: the damping of the harmonics per metre the
         sample lies ahead or behind, as in ``Phi``),
         ``sigma0`` (m), ``sigma_rel`` (-), ``floor_sigmas``, ``gate_sigmas``,
@@ -210,7 +212,10 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         # slope below the vehicle, random walks in the distance travelled
         "tracker": noise.tracker,
         "trk_q_dt": list(noise.trk_q_dt),
-        "trk_p0": [float(cfg.exo.amplitude) ** 2, float(ro.tracker_slope_sigma) ** 2],
+        # the tracker's prior: the depth within the design's amplitude; the slope, a
+        # random walk with no stationary spread, uniform within the guarantee's bound
+        # (+/- slope_max: std slope_max / sqrt 3) unless given
+        "trk_p0": [float(cfg.exo.amplitude) ** 2, tracker_slope_sigma(cfg) ** 2],
         "trk_shrink2": float(ro.tracker_shrink) ** 2,
     }
 
@@ -378,3 +383,11 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
     out["tracker_gain"] = [float(v) for v in kt * T] if trk else None
     out["ping_period_s"] = T
     return out
+
+
+def tracker_slope_sigma(cfg: Config) -> float:
+    """The tracker's initial slope std (-): ``range_observer.tracker_slope_sigma``, else
+    the guarantee's slope bound taken as uniform, ``slope_max / sqrt 3``
+    (docs/seabed-model.md, the prior)."""
+    given = cfg.range_observer.tracker_slope_sigma
+    return slope_bound(cfg) / math.sqrt(3.0) if given is None else float(given)
