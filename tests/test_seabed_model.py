@@ -209,3 +209,25 @@ FLAT_OUTAGE = ("real_seabed --seabed family:flat:depth=60,length=200,spacing=0.2
                "--sensor imagenex852 --t-final 200 --seed 452658610 --altitude0 2.05 "
                "--pitch0 -5.2 --ping-rate 6.25 --current 0.0267 --no-ahrs --latency 0.5 "
                "--dropout-burst 3.58 --burst-interval 30 --outliers 0.03 --outlier-size 10")
+
+
+@needs_cc
+@pytest.mark.xfail(strict=True, reason=(
+    "no ramp in the exo-system: on a constant slope the slope walk enters the harmonic's "
+    "sine state, the exo-system's rotation turns it into a cosine amplitude (-5.9 m on "
+    "this ramp, 1.3 m on the Monterey flank), and the capture governor scales the "
+    "tracker's slope by that harmonic's confidence; the law flies a steady 5-6 cm "
+    "offset that only its proportional gain holds (docs/seabed-model.md)"))
+def test_no_steady_offset_on_a_constant_slope() -> None:
+    """A steady 10-deg ramp, nominal, default echo sounder: the regulator's mean altitude
+    error over 100-250 s within 2 cm (pid, with its integrator, has none)."""
+    cfg, sb, opts, _ = simulate_inputs(shlex.split(RAMP_10), {})
+    r = simulate(cfg, sb, "regulator", dataclasses.replace(opts, log_dt=0.1),
+                 design=run_design(cfg), backend="c")
+    t, e = r.log["t"], r.log["e"]
+    steady = (t > 100.0) & (t < 250.0)
+    assert abs(float(np.mean(e[steady]))) <= 0.02
+
+
+RAMP_10 = ("real_seabed --seabed family:ramps:depth=60,length=400,spacing=0.25,slope_deg=10,"
+           "height=60,plateau=0,lead=20 --sensor imagenex852 --t-final 300")
