@@ -631,7 +631,7 @@ def summarise_records(records: list[dict[str, Any]]) -> dict[str, Any]:
                        "contacts_simple": sum(f["contacts_simple"] for f in families.values()),
                        "within_bounds": sum(f["within_bounds"] for f in families.values()),
                        "below_clearance_within": below,
-                       "below_clearance_start": sum(f.get("below_clearance_start", 0)
+                       "below_clearance_start": sum(f["below_clearance_start"]
                                                     for f in families.values()),
                        "item5_failed": item5_failed}}
 
@@ -667,7 +667,7 @@ def verdict_rows(summary: dict[str, Any], bounds: Bounds, quick: bool,
          t["below_clearance_within"] == 0),
         ("of them, from starts whose maximum pull-up goes below clearance_m too "
          "(no controller could keep it)",
-         f"{t.get('below_clearance_start', 0)} of {t['below_clearance_within']}",
+         f"{t['below_clearance_start']} of {t['below_clearance_within']}",
          "information", None),
         (f"item 5: lowest altitude >= simple's - {ITEM5_MARGIN_M:g} m on every family",
          "every family" if not t["item5_failed"] else "failed: " + ", ".join(t["item5_failed"]),

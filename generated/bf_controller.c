@@ -1383,6 +1383,12 @@ static uint32_t bf_clr_cell(bf_real t, uint32_t n, bf_real *f)
     return i;
 }
 
+/* The loss table's row at the pitch cell i, fraction f (m). */
+static bf_real bf_clr_row(uint32_t j, uint32_t i, bf_real f)
+{
+    return bf_clr_loss[j][i] + f * (bf_clr_loss[j][i + 1u] - bf_clr_loss[j][i]);
+}
+
 /* The nose-down pitch (rad) at which the cone's nearest ray lands room / slope behind the
    vehicle over the estimated seabed alt below it: ground rising at slope from there eats
    at most room (m); level flight with the beam's edge vertical when there is no room. */
@@ -1431,8 +1437,8 @@ static bf_real bf_clearance(const bf_controller *c, bf_real q, uint32_t *flags, 
         rise = hi;
     }
     j = bf_clr_cell((rise - BF_CLR_SLOPE0) * BF_CLR_INV_DS, BF_CLR_NS, &g);
-    la = bf_clr_loss[j][i] + f * (bf_clr_loss[j][i + 1u] - bf_clr_loss[j][i]);
-    lb = bf_clr_loss[j + 1u][i] + f * (bf_clr_loss[j + 1u][i + 1u] - bf_clr_loss[j + 1u][i]);
+    la = bf_clr_row(j, i, f);
+    lb = bf_clr_row(j + 1u, i, f);
     loss = la + g * (lb - la);
 #if !BF_RANGE_VERTICAL && BF_TRACKER
     if (kf) {
@@ -1664,8 +1670,7 @@ static int bf_back(bf_controller *c, uint32_t flags, int reinit, int kf, int pit
             bf_real fc, room, lou;
             uint32_t ic = bf_clr_cell(((pitch_ok ? pitch : th) - BF_CLR_THETA0) * BF_CLR_INV_DTH,
                                       BF_CLR_N, &fc);
-            room = (alt - BF_CLEARANCE_M) - (bf_clr_loss[BF_CLR_NS - 1u][ic]
-                + fc * (bf_clr_loss[BF_CLR_NS - 1u][ic + 1u] - bf_clr_loss[BF_CLR_NS - 1u][ic]));
+            room = (alt - BF_CLEARANCE_M) - bf_clr_row(BF_CLR_NS - 1u, ic, fc);
             lou = BF_K_ENV * (bf_footprint_pitch(room, BF_CLR_TOP, alt) - th);
             lo = (lou > lo) ? lou : lo;
         }

@@ -337,8 +337,8 @@ def test_unviable_contacts_are_counted_apart() -> None:
     assert not safety._unviable(rec(False, None))
     assert not safety._unviable(rec(True, None))
     totals = {"runs": 10, "contacts": 2, "contacts_unviable": 1, "below_clearance_within": 0,
-              "within_bounds": 10, "item5_failed": [], "item5_clean_failed": [],
-              "clean_runs": 3}
+              "below_clearance_start": 0, "within_bounds": 10, "item5_failed": [],
+              "item5_clean_failed": [], "clean_runs": 3}
     rows = safety.verdict_rows({"totals": totals, "cpu_s_runs": 1.0},
                                safety.Bounds(2.0, 22.5, 2.0, "test"), True, 1.0)
     assert rows[0][3] is False

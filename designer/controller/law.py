@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from .safety import clearance, clr_cell, footprint_pitch
+from .safety import clearance, clr_cell, clr_row, footprint_pitch
 
 if TYPE_CHECKING:
     from .reference import ReferenceController
@@ -150,8 +150,7 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
             # within (alt - clearance - loss) / slope_top behind the vehicle
             ic, fc = clr_cell(((pitch if c._pitch_ok(pitch) else th) - c.clr_theta0)
                               * c.clr_inv_dth, c.clr_n)
-            top = c.clr_loss[c.clr_ns - 1]
-            room = (alt - c.clr_m) - (top[ic] + fc * (top[ic + 1] - top[ic]))
+            room = (alt - c.clr_m) - clr_row(c, c.clr_ns - 1, ic, fc)
             lou = c.k_env * (footprint_pitch(c, room, c.clr_top, alt) - th)
             lo = lou if lou > lo else lo
         gam = math.atan(sl) if sl < 0.0 else 0.0  # a falling seabed is not credited

@@ -42,6 +42,12 @@ def clr_cell(t: float, n: int) -> tuple[int, float]:
     return i, t - float(i)
 
 
+def clr_row(c: ReferenceController, j: int, i: int, f: float) -> float:
+    """The loss table's row ``j`` at the pitch cell ``i``, fraction ``f`` (m; ``bf_clr_row``)."""
+    r = c.clr_loss[j]
+    return r[i] + f * (r[i + 1] - r[i])
+
+
 def footprint_pitch(c: ReferenceController, room: float, slope: float, alt: float) -> float:
     """The nose-down pitch (rad) at which the cone's nearest ray lands ``room / slope``
     behind the vehicle over the estimated seabed ``alt`` below it: ground rising at
@@ -89,10 +95,8 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
     if hi < rise:
         rise = hi
     j, g = clr_cell((rise - c.clr_slope0) * c.clr_inv_ds, c.clr_ns)
-    r0 = c.clr_loss[j]
-    r1 = c.clr_loss[j + 1]
-    la = r0[i] + f * (r0[i + 1] - r0[i])
-    lb = r1[i] + f * (r1[i + 1] - r1[i])
+    la = clr_row(c, j, i, f)
+    lb = clr_row(c, j + 1, i, f)
     loss = la + g * (lb - la)
     age = c.alt_age_steps if c.alt_age_steps < c.outage_steps else c.outage_steps
     unseen = 0.0
