@@ -50,6 +50,9 @@ DRIVER = Path(__file__).resolve().parent / "bench_driver.c"
 VERIFY_TOL = 1e-9
 #: Acceptance targets (issue "Benchmarks").
 TARGET_IR = 5000.0
+#: bf_step_range with the clearance layer (issue 19, item 6): instructions per step, gcc
+#: -O2 double, the default design.
+TARGET_IR_RANGE = 8000.0
 #: N = 2 targets (issue 13, item 5): instructions per step (gcc double) and the bytes of the
 #: regulator table's static const arrays (``bf_tab*``) in the float build.
 TARGET_IR_N2 = 20000.0
@@ -462,9 +465,12 @@ def bench_design(label: str, params: dict[str, Any], files: dict[str, str], work
     for ccn, ir_r in data.get("range_ir_per_step", {}).items():
         base = recs.get(("ours", ccn, "double"), {}).get("ir_per_step")
         ratio = f", {ir_r / base:.2f} x bf_step" if base else ""
+        gated = default and ccn == "gcc"
         sec.add(f"{label}: bf_step_range (echo sounder), {ccn} double",
                 f"{_fmt_int(ir_r)} instr{ratio}: Kalman prediction of xi and P every period, "
-                "the echo's placement and update at each ping")
+                "the echo's placement and update at each ping",
+                f"<= {TARGET_IR_RANGE:g} instr" if gated else "",
+                verdict(ir_r <= TARGET_IR_RANGE) if gated else "")
     return sec
 
 
