@@ -56,7 +56,7 @@ def state_size(params: dict[str, Any]) -> int:
 
 def state_from_reference(ref: ReferenceController) -> np.ndarray:
     """The CasADi state vector holding the state of a reference controller."""
-    return np.array([*ref.eta1, *ref.eta2, *(float(getattr(ref, k)) for k in TAIL)],
+    return np.array([*ref.eta1, *ref.eta2[:ref.n_xi], *(float(getattr(ref, k)) for k in TAIL)],
                     dtype=float)
 
 

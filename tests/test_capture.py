@@ -25,7 +25,7 @@ from scipy.stats import chi2
 from bottomfollow.designer.cli.sim import simulate_inputs
 from bottomfollow.designer.config import default_config
 from bottomfollow.designer.config.parameters import constant
-from bottomfollow.designer.controller.law import capture
+from bottomfollow.designer.controller.law import capture, plane
 from bottomfollow.designer.controller.params import capture_params, controller_params
 from bottomfollow.designer.controller.reference import ReferenceController
 from bottomfollow.designer.design import Design, run_design
@@ -59,18 +59,28 @@ def _ref(design: Design) -> ReferenceController:
     return ref
 
 
+def _cap(ref: ReferenceController, x: list[float], tv: tuple[float, float, float],
+         base: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> tuple[float, float, float]:
+    """``capture`` with the harmonic estimate ``x`` (``xi_1 .. xi_2N``) set."""
+    ref.eta2[1:ref.n_xi] = list(x)
+    return capture(ref, tv, base)
+
+
 def test_confidence_closed_form(default_design: Design) -> None:
-    """The scale of the feed-forward: 0 for a flat estimate, 1/2 at ``E = k2 V``, towards 1
-    as the estimate stands out of its variance."""
+    """The scale of the feed-forward beyond the plane's base: 0 for a flat estimate, 1/2
+    at ``E = k2 V``, towards 1 as the estimate stands out of its variance; the base
+    passes whole."""
     ref = _ref(default_design)
-    n = ref.n_xi
-    v = sum(ref.trk_p[2] / ref.Omega[0] ** 2 if (ref.tracker and i == 2) else ref.P[i * n + i]
-            for i in range(1, n))
-    assert capture(ref, [0.0] * (n - 1), 1.0, 2.0, 3.0) == (0.0, 0.0, 0.0)
+    n, m = ref.n_xi, ref.n_kf
+    v = sum(ref.P[i * m + i] for i in range(1, n))
+    assert _cap(ref, [0.0] * (n - 1), (1.0, 2.0, 3.0)) == (0.0, 0.0, 0.0)
+    assert _cap(ref, [0.0] * (n - 1), (1.0, 2.0, 3.0), (0.5, 0.5, 0.5)) == (0.5, 0.5, 0.5)
     x = [math.sqrt(ref.cap_k2 * v)] + [0.0] * (n - 2)
-    assert capture(ref, x, 1.0, -2.0, 4.0) == pytest.approx((0.5, -1.0, 2.0), rel=1e-12)
+    assert _cap(ref, x, (1.0, -2.0, 4.0)) == pytest.approx((0.5, -1.0, 2.0), rel=1e-12)
+    assert _cap(ref, x, (1.0, -2.0, 4.0), (1.0, 0.0, 0.0)) == pytest.approx(
+        (1.0, -1.0, 2.0), rel=1e-12)
     big = [1.0e3 * math.sqrt(v)] + [0.0] * (n - 2)
-    w = capture(ref, big, 1.0, 1.0, 1.0)[0]
+    w = _cap(ref, big, (1.0, 1.0, 1.0))[0]
     assert 0.999 < w < 1.0
 
 
@@ -79,13 +89,12 @@ def test_noise_alone_passes_at_most_half_in_the_stated_fraction(default_design: 
     (diagonal) variances get a scale above 1/2 in about ``1 - CAPTURE_CONFIDENCE`` of the
     draws (equal variances: chi-square exactly)."""
     ref = _ref(default_design)
-    n = ref.n_xi
+    n, m = ref.n_xi, ref.n_kf
     for i in range(1, n):
-        ref.P[i * n + i] = 0.3
-    ref.tracker = False
+        ref.P[i * m + i] = 0.3
     g = np.random.default_rng(5)
     sd = math.sqrt(0.3)
-    ws = np.array([capture(ref, list(sd * g.standard_normal(n - 1)), 1.0, 0.0, 0.0)[0]
+    ws = np.array([_cap(ref, list(sd * g.standard_normal(n - 1)), (1.0, 0.0, 0.0))[0]
                    for _ in range(20000)])
     frac = float(np.mean(ws > 0.5))
     assert frac == pytest.approx(1.0 - constant("CAPTURE_CONFIDENCE"), abs=0.006)
@@ -253,3 +262,17 @@ def test_unseen_ground_bound_c_and_python_agree() -> None:
     py = simulate(cfg, sb, "regulator", o, design=d, backend="python")
     for col in ("theta", "q_ref", "z_s_est", "flags"):
         assert np.array_equal(c.log[col], py.log[col]), col
+
+
+def test_the_plane_table_is_the_regulator_table_along_the_slope(default_design: Design) -> None:
+    """The plane's base (``bf_plane``): the regulator table at ``(0, b)`` interpolated on
+    the plane's Chebyshev points, within 1e-5 of the table itself over and beyond its
+    reach (clamped there like the table), and 0 for a level seabed."""
+    ref = _ref(default_design)
+    assert ref.tracker
+    reach = ref.plane_reach
+    for b in np.linspace(-1.5 * reach, 1.5 * reach, 301):
+        want = ref.table([0.0, float(b)])[:3]
+        got = plane(ref, float(b))
+        assert max(abs(x - y) for x, y in zip(got, want, strict=True)) < 1e-5, b
+    assert plane(ref, 0.0) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)

@@ -169,6 +169,11 @@ def test_barrier_counts_the_unseen_ground_behind_a_nose_down_beam(
     ref = ReferenceController.from_design(default_design)
     assert ref.tracker and not ref.r_vertical
     ref.init_range(43.0, 5.0, 0.0)
+    # the plane's slope known to be 0 (no variance), so that the rise ahead is the same
+    # with and without the slope walk
+    ns, m = ref.n_xi, ref.n_kf
+    for i in range(m):
+        ref.P[ns * m + i] = ref.P[i * m + ns] = 0.0
     h_d = default_design.cfg.mission.h_d
     alt = 6.0
     zf = ref.eta1[0] - h_d + alt

@@ -263,13 +263,15 @@ def test_c_comments_are_the_tables(which: str, request: pytest.FixtureRequest) -
     # no `if` on a compile-time constant
     assert not re.search(r"if \((kf && )?BF_(TRACKER|HALF_BEAM|SIDELOBE|TRK_SHRINK2)\b", c)
     assert "BF_RANGE_VERTICAL ?" not in c
-    assert ("bf_trk_update(c, d, zpt, r2);" in c) and (c.count("#if BF_TRACKER") >= 5)
+    # the plane's slope in the row, the prediction, the slope, the law and the layer
+    assert ("h[BF_N_XI] = d;" in c) and (c.count("#if BF_TRACKER") >= 5)
 
 
 def test_tracker_follows_from_the_slope_walk() -> None:
-    """The tracker is the filter of the model's slope process: on with ``seabed.slope_walk
-    > 0``, off (compiled out) with none (the sinusoid's model); the old hand-set keys of
-    ``[range_observer]`` are errors naming the field and what replaces it."""
+    """The plane's slope is the exo-state's filter of the model's slope process: on with
+    ``seabed.slope_walk > 0``, off (compiled out) with none (the sinusoid's model); the old
+    hand-set keys of ``[range_observer]`` and the removed ``seabed.depth_walk`` are errors
+    naming the field and what replaces it."""
     assert json.loads(_range_params(default_config()))["tracker"]
     assert load_config("paper_sinusoid").seabed.slope_walk == 0.0
     assert not json.loads(_range_params(load_config("paper_sinusoid")))["tracker"]
@@ -279,3 +281,6 @@ def test_tracker_follows_from_the_slope_walk() -> None:
         with pytest.raises(ConfigError, match=r"\[seabed\]") as err:
             from_dict({"range_observer": {key: 0.0}})
         assert err.value.field == f"range_observer.{key}"
+    with pytest.raises(ConfigError, match="mean_walk") as err:
+        from_dict({"seabed": {"depth_walk": 0.01}})
+    assert err.value.field == "seabed.depth_walk"

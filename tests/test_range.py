@@ -58,16 +58,33 @@ def builds(tmp_path_factory: pytest.TempPathFactory) -> Builds:
     return Builds(tmp_path_factory.mktemp("bf_range"))
 
 
+def _with_plane(model: object, V_d: float) -> tuple[np.ndarray, np.ndarray]:
+    """The exo-system with the plane's slope ``s`` appended (``xi_0' = V_d s`` in time):
+    ``S``, ``F`` of the filter (docs/seabed-model.md), from the model's own."""
+    S = np.asarray(model.S, dtype=float)  # type: ignore[attr-defined]
+    n = S.shape[0]
+    Sk = np.zeros((n + 1, n + 1))
+    Sk[:n, :n] = S
+    Sk[0, n] = V_d
+    Fk = np.append(np.asarray(model.F, dtype=float), 0.0)  # type: ignore[attr-defined]
+    return Sk, Fk
+
+
 def test_measurement_row_is_the_rotated_exo_output() -> None:
+    """``H(d)``, ``Phi`` and the slope against ``F exp(S d / V_d)`` of the exo-system with
+    the plane's slope (default ``[seabed]``: a slope walk), the harmonics damped."""
     cfg = default_config()
     model = build_model(cfg)
     ref = ReferenceController(controller_params(run_design(cfg)))
+    assert ref.tracker and ref.n_kf == ref.n_xi + 1
+    Sk, Fk = _with_plane(model, cfg.mission.V_d)
+    nh = len(model.F) - 1
     rng = np.random.default_rng(4)
     lam = cfg.seabed.harmonic_reversion  # 1/m, as Phi per V_d dt
     for d in (-7.3, 0.0, 2.5, 41.0):
         # the prediction's own row: the harmonics damped by exp(-lam |d|) (notes, item 17)
-        damp_d = np.diag([1.0] + [math.exp(-lam * abs(d))] * (len(model.F) - 1))
-        want = np.asarray(model.F) @ expm(np.asarray(model.S) * d / cfg.mission.V_d) @ damp_d
+        damp_d = np.diag([1.0] + [math.exp(-lam * abs(d))] * nh + [1.0])
+        want = Fk @ expm(Sk * d / cfg.mission.V_d) @ damp_d
         assert np.allclose(ref._row(d), want, atol=1e-13)
         xi = rng.normal(size=want.size)
         h = 1e-5
@@ -77,12 +94,13 @@ def test_measurement_row_is_the_rotated_exo_output() -> None:
     dt = cfg.sampling.dt_control
     phi = np.asarray(controller_params(run_design(cfg))["range"]["Phi"])
     rho = math.exp(-cfg.seabed.harmonic_reversion * dt * cfg.mission.V_d)
-    damp = np.diag([1.0] + [rho] * (phi.shape[0] - 1))
+    damp = np.diag([1.0] + [rho] * nh + [1.0])
     assert rho < 1.0
-    assert np.allclose(phi, damp @ expm(np.asarray(model.S) * dt), atol=1e-15)
-    undamped = dataclasses.replace(cfg, seabed=dataclasses.replace(
-        cfg.seabed, harmonic_reversion=0.0))
-    phi0 = np.asarray(controller_params(run_design(undamped))["range"]["Phi"])
+    assert np.allclose(phi, damp @ expm(Sk * dt), atol=1e-15)
+    # without the slope walk: no plane, the model's own exo-system
+    flat = dataclasses.replace(cfg, seabed=dataclasses.replace(
+        cfg.seabed, harmonic_reversion=0.0, slope_walk=0.0))
+    phi0 = np.asarray(controller_params(run_design(flat))["range"]["Phi"])
     assert np.allclose(phi0, expm(np.asarray(model.S) * dt), atol=1e-15)
 
 
@@ -101,7 +119,7 @@ def test_flat_seabed_pencil_beam_places_the_echo(designs: dict[str, Design]) -> 
     for _ in range(3000):
         ref.step_range(depth, h / math.cos(edge), 1, pitch)
     assert ref.seabed_estimate() == pytest.approx(depth + h, abs=0.05)
-    n = ref.n_xi
+    n = ref.n_kf
     P = np.asarray(ref.P).reshape(n, n)
     assert np.array_equal(P, P.T)
     assert np.all(np.linalg.eigvalsh(P) > 0.0)
@@ -299,8 +317,8 @@ def test_speed_scale_state_finds_the_ground_speed() -> None:
 def _break_run(tracker: bool) -> dict[str, float]:
     """Level flight at 40 m over a level seabed at 46 m that breaks into a 0.1 slope
     at x = 100 m (t = 200 s), a vertical pencil beam, no noise: the time (s) after the
-    break at which the tracker's slope and the exo-state's (``Omega xi_b``) first reach
-    90 % of it."""
+    break at which the plane's slope (the exo-state's last element, ``eta2[n_xi]``) and
+    the first harmonic's (``Omega xi_b``) first reach 90 % of it."""
     cfg = dataclasses.replace(default_config(), name="rng_break",
                               sensor=Sensor(preset="imagenex852", n_rays=1))
     if not tracker:
@@ -319,39 +337,43 @@ def _break_run(tracker: bool) -> dict[str, float]:
     for k in range(int(260.0 / dt)):
         ref.step_range(depth, z_s(V_d * k * dt) - depth, int(k % n_ping == 0), 0.0)
         t = k * dt - 200.0
-        for name, v in (("tracker", ref.trk[1]), ("exo", om * ref.eta2[2])):
+        plane = ref.eta2[ref.n_xi] if ref.tracker else 0.0
+        for name, v in (("tracker", plane), ("exo", om * ref.eta2[2])):
             if t > 0.0 and name not in t90 and v >= 0.09:
                 t90[name] = t
-    t90["trk_end"] = ref.trk[1]
+    t90["trk_end"] = ref.eta2[ref.n_xi] if ref.tracker else 0.0
+    t90["exo_end"] = om * ref.eta2[2]
     return t90
 
 
 @pytest.mark.slow  # two closed loops of the Python reference over a slope break
 def test_slope_tracker_follows_a_break() -> None:
-    """The slope tracker takes a break of the seabed's slope within seconds; the
-    exo-state, whose slope must stay slow, takes half a minute (measured: 6.2 s and
-    34.4 s). Without the model's slope process (``seabed.slope_walk = 0``) there is no
-    tracker (its state stays at the reset values) and the slope is left to the
-    reverting harmonic, which does not reach 90 % of it within the 60 s after the
-    break (docs/seabed-model.md)."""
+    """The plane's slope takes a break of the seabed's slope within 15 s (measured
+    12.8 s; the separate tracker took 6.2 s, its depth walk 0.01 against the mean's 0.05)
+    and the
+    harmonic is left alone (the slope walk is the plane's, not the harmonics'). Without
+    the model's slope process (``seabed.slope_walk = 0``) there is no plane's slope
+    and the slope is left to the reverting harmonic, which does not reach 90 % of it
+    within the 60 s after the break (docs/seabed-model.md)."""
     on = _break_run(True)
-    assert on["tracker"] < 8.0 and on["exo"] > 4.0 * on["tracker"]
+    assert on["tracker"] < 15.0 and "exo" not in on
     assert on["trk_end"] == pytest.approx(0.1, abs=2e-3)
+    assert abs(on["exo_end"]) < 0.01
     off = _break_run(False)
     assert "tracker" not in off and off["trk_end"] == 0.0
-    assert off.get("exo", math.inf) > on["exo"]
+    assert "exo" not in off
 
 
 def test_echo_loop_with_the_tracker_is_stable() -> None:
-    """The pitch / range loop of the stability analysis, with the slope tracker in it
-    (default ``[range_observer]``), is stable with and without an AHRS for every preset;
+    """The pitch / range loop of the stability analysis, with the plane's slope in the
+    filter (default ``[seabed]``), is stable with and without an AHRS for every preset;
     the raw range taken as the altitude is not (the loop the issue measured)."""
     for preset, ahrs in (("imagenex852", True), ("imagenex852", False), ("ping2", False),
                          ("psa916", False)):
         cfg = dataclasses.replace(default_config(), name="rng_loop",
                                   sensor=Sensor(preset=preset, ahrs=ahrs))
         el = run_design(cfg).echo_loop
-        assert el["tracker_gain"] is not None and all(g > 0.0 for g in el["tracker_gain"])
+        assert len(el["kalman_gain"]) == 4 and el["kalman_gain"][-1] != 0.0
         assert el["range_ahrs"]["max_re"] < 0.0
         assert el["range_no_ahrs"]["max_re"] < 0.0
         assert el["altitude_as_range"]["max_re"] > 0.0
@@ -478,16 +500,16 @@ def test_tilted_beam_places_echoes_on_the_seabed(mount: float, slope: float) -> 
     assert max(abs((x_at + d) - xp) for (x_at, d, _), (xp, _zp) in late) <= tol
     for (x_at, d, _), (_xp, zp) in late:
         assert abs(zp - (25.0 + slope * (x_at + d))) <= abs(slope) * tol + 1e-9
-    assert abs(ref.trk[1] - slope) <= 0.005
+    assert abs(ref.eta2[ref.n_xi] - slope) <= 0.005
     if slope == 0.0:
         assert abs(ref.seabed_estimate() - 25.0) <= 0.01
 
 
-@pytest.mark.xfail(strict=True, reason="design notes, item 17: on a steady ramp the "
-                   "exo-state (no ramp in its model) is biased below the vehicle when "
-                   "its samples lie ahead (0.25 m at 40 deg on a 0.08 slope)")
 @pytest.mark.parametrize("mount", [20.0, 40.0])
 def test_tilted_beam_estimate_below_on_a_ramp(mount: float) -> None:
+    """A forward-tilted beam's samples lie ahead on a steady 0.08 ramp: with the plane's
+    slope in the exo-state the estimate below is within 3 cm (design notes, item 17;
+    without it, 0.25 m at 40 deg)."""
     ref, _placed, _pings, x_end = _fly_plane(mount, 0.08, 600.0)
     assert abs(ref.seabed_estimate() - (25.0 + 0.08 * x_end)) <= 0.03
 
@@ -597,21 +619,19 @@ def test_correlated_echoes_count_as_fewer() -> None:
         fired = None
         for i in range(1, 400):
             c.alt_age_steps = 7 + k * i
-            if c._model_test(-1.0 - 1e-3 * (i % 3), 0.5, 0.2):
+            if c._model_test(-1.0 - 1e-3 * (i % 3), 0.5):
                 fired = i
                 break
         assert fired == want, (rough_len, k, fired, want)
         assert (fired == c.model_run) == (rough_len == 0.0)
     # an echo of the other sign, or further from the last than the gate, starts a new run
     c.run_n, c.run_nu = 2, -1.0
-    c._model_test(1.0, 0.5, 0.2)
+    c._model_test(1.0, 0.5)
     assert c.run_n == 1
-    c._model_test(1.6, 0.5, 0.2)
+    c._model_test(1.6, 0.5)
     assert c.run_n == 1
-    # one that its dating error explains (within glat) is no evidence: the run ends
-    c._model_test(1.7, 0.5, 0.2)
+    c._model_test(1.7, 0.5)
     assert c.run_n == 2
-    assert not c._model_test(1.65, 0.5, 1.7) and c.run_n == 0
 
 
 def test_outliers_do_not_reject_the_model(designs: dict[str, Design]) -> None:
@@ -676,7 +696,7 @@ def test_snapshot_restore_round_trip_and_bad_lengths(designs: dict[str, Design])
     other.restore(snap)
     assert other.snapshot() == snap
     before = other.snapshot()
-    for key in ("eta2", "P", "hist", "trk_p"):
+    for key in ("eta2", "P", "hist", "p_xs"):
         bad = dict(snap, **{key: list(snap[key]) + [0.0]})
         bad["q_cmd"] = 123.0
         with pytest.raises(ValueError, match=key):
@@ -698,22 +718,20 @@ LATE_SANDWAVES = ("real_seabed --seabed family:sandwaves:depth=60,length=200,spa
 @pytest.mark.slow
 def test_gated_echoes_reach_the_clearance_layer_c_equals_python(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """Both ways a gated echo sets the clearance layer's innovation fire on this draw, and
-    the C and the Python twin agree bit for bit (double) through them."""
+    """A gated echo sets the clearance layer's innovation on this draw (the second of an
+    agreeing pair; the gate holds the echoes' dating error), and the C and the Python
+    twin agree bit for bit (double) through it."""
     from bottomfollow.designer.cli.sim import simulate_inputs
     from bottomfollow.designer.sim import simulate
 
-    fired = {"dating": 0, "pair": 0}
+    fired = {"pair": 0}
     orig = ReferenceController._model_test
 
-    def counting(self: ReferenceController, nu: float, gate: float, glat: float) -> bool:
+    def counting(self: ReferenceController, nu: float, gate: float) -> bool:
         before = self.nu_last
-        r = orig(self, nu, gate, glat)
-        if not r and nu < before:
-            if abs(nu) <= glat:
-                fired["dating"] += 1
-            elif self.run_n >= 2:
-                fired["pair"] += 1
+        r = orig(self, nu, gate)
+        if not r and nu < before and self.run_n >= 2:
+            fired["pair"] += 1
         return r
 
     monkeypatch.setattr(ReferenceController, "_model_test", counting)
@@ -722,6 +740,6 @@ def test_gated_echoes_reach_the_clearance_layer_c_equals_python(
     o = dataclasses.replace(opts, log_dt=cfg.sampling.dt_control)
     c = simulate(cfg, sb, "regulator", o, design=d, backend="c")
     py = simulate(cfg, sb, "regulator", o, design=d, backend="python")
-    assert fired["dating"] > 0 and fired["pair"] > 0, fired
+    assert fired["pair"] > 0, fired
     for col in ("theta", "q_ref", "z_s_est", "flags"):
         assert np.array_equal(c.log[col], py.log[col]), col

@@ -59,9 +59,6 @@ def test_fit_recovers_a_drawn_seabed(seed: int) -> None:
     fit = seabed_fit(along_track_spectrum(cuts, V_d=0.5), N_H, T_X, 1.0, 3.0)
     for key, want in TRUE.items():
         assert getattr(fit, key) == pytest.approx(want, rel=0.25), key
-    inv_sq = 1.0 + 0.25
-    assert fit.depth_walk == pytest.approx(
-        math.sqrt(fit.mean_walk ** 2 + fit.harmonic_walk ** 2 * inv_sq), rel=1e-12)
     assert fit.walk_bins >= 10
 
 
@@ -142,5 +139,5 @@ def test_candidate_takes_the_whole_fit() -> None:
     for key in ("mean_walk", "harmonic_walk"):
         assert two[key] == pytest.approx(2.0 * one[key], rel=1e-12)
     assert two["slope_walk"] == 0.0
-    for key in ("harmonic_reversion", "depth_walk", "roughness_c", "roughness_beta"):
+    for key in ("harmonic_reversion", "roughness_c", "roughness_beta"):
         assert two[key] == pytest.approx(one[key], rel=1e-12)

@@ -46,23 +46,20 @@ def test_q_and_r_follow_from_the_model(N: int, beta: float) -> None:
                                                              for j in range(2 * N + 1))),
         seabed=dataclasses.replace(base.seabed, mean_walk=0.03, harmonic_walk=0.02,
                                    harmonic_reversion=0.01, slope_walk=0.015,
-                                   depth_walk=0.004, roughness_c=2.0e-3,
+                                   roughness_c=2.0e-3,
                                    roughness_beta=beta, roughness_k_hi=4.0))
     rp = _rp(cfg)
     dt, V_d, T_x = cfg.sampling.dt_control, cfg.mission.V_d, cfg.exo.T_x
     dx = V_d * dt
     sb = cfg.seabed
-    # process noise: random walks in distance, the slope walk shared by the N sine states
-    # with the sine's mean-square weight 1/2
+    # process noise: random walks in distance; the slope walk is the plane's, the
+    # exo-state's last element
     want = [sb.mean_walk ** 2 * dx]
     for i in range(1, N + 1):
-        om = 2.0 * math.pi * i / T_x
-        want += [(sb.harmonic_walk / i) ** 2 * dx,
-                 (sb.harmonic_walk / i) ** 2 * dx + sb.slope_walk ** 2 * dx / (2 * N * om * om)]
+        want += [(sb.harmonic_walk / i) ** 2 * dx] * 2
+    want.append(sb.slope_walk ** 2 * dx)
     assert np.allclose(rp["q_dt"], want, rtol=1e-13, atol=0.0)
-    assert rp["trk_q_dt"] == pytest.approx([sb.depth_walk ** 2 * dx, sb.slope_walk ** 2 * dx],
-                                           rel=1e-13)
-    assert rp["tracker"]
+    assert rp["tracker"] and rp["n_kf"] == 2 * N + 2
     # Phi's harmonic blocks: a rotation damped by the Gauss-Markov reversion over V_d dt
     phi = np.asarray(rp["Phi"])
     blk = phi[1:3, 1:3]
@@ -178,13 +175,13 @@ def test_the_tracker_slope_prior_is_the_guarantee_bound() -> None:
     base = load_config("real_seabed")
     theta_max = math.radians(base.limits.theta_max_deg)
     assert base.safety.slope_max is None and base.range_observer.tracker_slope_sigma is None
-    assert _rp(base)["trk_p0"][1] == pytest.approx(math.tan(theta_max / 2) ** 2 / 3.0,
+    assert _rp(base)["p0"][-1] == pytest.approx(math.tan(theta_max / 2) ** 2 / 3.0,
                                                    rel=1e-14)
     given = dataclasses.replace(base, safety=dataclasses.replace(base.safety, slope_max=0.3))
-    assert _rp(given)["trk_p0"][1] == pytest.approx(0.09 / 3.0, rel=1e-14)
+    assert _rp(given)["p0"][-1] == pytest.approx(0.09 / 3.0, rel=1e-14)
     over = dataclasses.replace(base, range_observer=dataclasses.replace(
         base.range_observer, tracker_slope_sigma=0.5))
-    assert _rp(over)["trk_p0"][1] == 0.25
+    assert _rp(over)["p0"][-1] == 0.25
 
 
 @needs_cc
@@ -193,8 +190,10 @@ def test_the_prior_after_an_outage_pull_up_on_a_flat_seabed() -> None:
     burst at 98 s, the outage's pull-up to 45 deg nose up, the re-seed, and then every
     echo lands 5-8 m ahead. With the box as the harmonics' prior one pair of echoes set
     a 32-deg slope and the depth below, its extrapolation, ran 7 m shallow (e_ss_inf
-    7.95 m); with the seabed model's stationary variance the estimate stays on the flat
-    seabed and the vehicle returns to its altitude."""
+    7.95 m); with the seabed model's stationary variance the estimate stays near the flat
+    seabed and the vehicle returns to its altitude. The plane's slope starts within
+    ``+/- slope_max`` (its prior), so echoes 5-8 m ahead still move the depth below:
+    2.67 m at most (1.04 m with the separate slope tracker, 7 m with the box)."""
     cfg, sb, opts, _ = simulate_inputs(shlex.split(FLAT_OUTAGE), {})
     r = simulate(cfg, sb, "regulator", opts, design=run_design(cfg), backend="c")
     assert not r.metrics["contact"]
@@ -202,7 +201,7 @@ def test_the_prior_after_an_outage_pull_up_on_a_flat_seabed() -> None:
     L = r.log
     after = L["t"] >= 100.0
     est_err = np.abs(L["z_s_est"][after] - L["z_s"][after])
-    assert float(np.max(est_err)) < 2.0  # 1.04 m; with the box as the prior, 7 m
+    assert float(np.max(est_err)) < 3.0  # 2.67 m; with the box as the harmonics' prior, 7 m
 
 
 FLAT_OUTAGE = ("real_seabed --seabed family:flat:depth=60,length=200,spacing=0.25 "
@@ -212,12 +211,6 @@ FLAT_OUTAGE = ("real_seabed --seabed family:flat:depth=60,length=200,spacing=0.2
 
 
 @needs_cc
-@pytest.mark.xfail(strict=True, reason=(
-    "no ramp in the exo-system: on a constant slope the slope walk enters the harmonic's "
-    "sine state, the exo-system's rotation turns it into a cosine amplitude (-5.9 m on "
-    "this ramp, 1.3 m on the Monterey flank), and the capture governor scales the "
-    "tracker's slope by that harmonic's confidence; the law flies a steady 5-6 cm "
-    "offset that only its proportional gain holds (docs/seabed-model.md)"))
 def test_no_steady_offset_on_a_constant_slope() -> None:
     """A steady 10-deg ramp, nominal, default echo sounder: the regulator's mean altitude
     error over 100-250 s within 2 cm (pid, with its integrator, has none)."""

@@ -116,9 +116,6 @@ def test_config_loads_with_the_chosen_design(tuned: Path, survey: Path) -> None:
     else:
         if "-exo" in ch["label"]:
             assert sb.slope_walk == 0.0
-        inv_sq = sum(1.0 / (i * i) for i in range(1, cfg.exo.N + 1))
-        assert sb.depth_walk ** 2 == pytest.approx(
-            (sb.mean_walk ** 2 + sb.harmonic_walk ** 2 * inv_sq) / scale ** 2, rel=1e-9)
         assert sb.roughness_c > 0.0 and sb.roughness_c != base.seabed.roughness_c
         assert sb.harmonic_walk > 0.0 and sb.harmonic_reversion != base.seabed.harmonic_reversion
     assert cfg.sensor.preset == "imagenex852"  # designed for the instrument it flew with

@@ -71,7 +71,13 @@ MOVED_TO_SEABED: dict[str, str] = {
                         "harmonic_reversion (per metre)",
     "tracker": "removed: the slope tracker follows from [seabed] slope_walk (0: none)",
     "tracker_slope_noise": "removed: the tracker's slope is the [seabed] slope_walk",
-    "tracker_depth_noise": "removed: the tracker's depth is the [seabed] depth_walk",
+    "tracker_depth_noise": "removed: the depth below walks with the [seabed] mean_walk",
+}
+
+#: The ``[seabed]`` keys the model no longer has: the message names what replaces each.
+REMOVED_FROM_SEABED: dict[str, str] = {
+    "depth_walk": "removed: the plane's slope is the exo-state's, so the depth below is "
+                  "xi_0 and walks with seabed.mean_walk (docs/seabed-model.md)",
 }
 
 
@@ -177,6 +183,8 @@ def from_dict(data: dict[str, Any], name: str = "custom") -> Config:
         for key, v in value.items():
             if sec == "range_observer" and key in MOVED_TO_SEABED:
                 raise ConfigError(f"{sec}.{key}", MOVED_TO_SEABED[key])
+            if sec == "seabed" and key in REMOVED_FROM_SEABED:
+                raise ConfigError(f"{sec}.{key}", REMOVED_FROM_SEABED[key])
             if key not in fields:
                 known = ", ".join(sorted(fields))
                 raise ConfigError(f"{sec}.{key}", f"unknown key; known keys: {known}")

@@ -334,9 +334,9 @@ PARAMETERS: tuple[Parameter, ...] = (
     _c("range_observer.speed_process_gain", "-", "[0, 1]", "variance by which delta may "
        "wander over one horizon", REACH, "BF_SPEED_Q_DT"),
     _c("range_observer.speed_max", "-", "(0, 0.5]", "bound of |delta|", REACH, "BF_SPEED_MAX"),
-    _c("range_observer.tracker_slope_sigma", "-", "(0, 10]", "initial std of the tracker's "
+    _c("range_observer.tracker_slope_sigma", "-", "(0, 10]", "initial std of the plane's "
        "slope (none: safety.slope_max / sqrt 3, the guarantee's slope bound as uniform)",
-       REACH, "bf_trk_p0"),
+       REACH, "bf_p0"),
     _c("range_observer.tracker_shrink", "-", "[0, 100]", "the law's slope s^3 / (s^2 + "
        "shrink^2 P_ss): a slope within about this many std of zero is taken as none (0: s, "
        "the limit)", REACH, "BF_TRK_SHRINK2"),
@@ -350,11 +350,8 @@ PARAMETERS: tuple[Parameter, ...] = (
     _c("seabed.harmonic_reversion", "1/m", "[0, 1]", "the harmonics revert to zero at this "
        "rate per metre (Gauss-Markov in distance); Phi's damping (0: none)", SEABED, "bf_Phi"),
     _c("seabed.slope_walk", "1/sqrt(m)", "[0, 1]", "the local slope: a random walk in "
-       "distance; Q of the slope states and of the tracker's slope (0: no slope process, "
-       "no tracker)", TRACKER, "BF_TRACKER"),
-    _c("seabed.depth_walk", "m/sqrt(m)", "[0, 1]", "the local depth beyond the slope's "
-       "integral: the tracker's depth Q", SEABED, "bf_trk_q_dt",
-       note="> 0 with slope_walk > 0"),
+       "distance; Q of the plane's slope, the exo-state's last element (0: no slope "
+       "process, no plane)", TRACKER, "BF_TRACKER"),
     _c("seabed.roughness_c", "m^2 (rad/m)^(beta-1)", "[0, 10]", "the relief ridden over: "
        "one-sided spectrum C k^-beta above the exo band; its long-run variance is R's "
        "share (0: none)", SEABED, "BF_SIGMA0"),
@@ -405,6 +402,10 @@ PARAMETERS: tuple[Parameter, ...] = (
        "harmonic estimate that is noise alone passes at most half the table's feed-forward "
        "in this fraction of the periods (BF_CAPTURE_K2 = chi2 quantile(2N) / 2N)",
        "BF_CAPTURE_K2"),
+    _k("PLANE_NODES", 17, "-", ">= 3", "Chebyshev points of the plane's table (the regulator "
+       "table along the first harmonic's slope component, the capture governor's base): "
+       "within 1.3e-6 of the table at 17 (tests/test_capture.py), 2,609 instructions fewer "
+       "than a second table lookup", "BF_PLANE_N"),
     _k("MODEL_CONFIDENCE", 0.999, "-", "(0, 1)", "the seabed model's consistency test "
        "(docs/seabed-model.md, 'Model rejection'): the model is rejected, and the estimator "
        "re-seeded on the echoes, only where outliers would look as the echoes do with a "

@@ -407,11 +407,11 @@ class RangeObserver:
     speed_max : float
         Bound of ``|delta|`` (-).
     tracker_slope_sigma : float or None
-        Initial standard deviation of the tracker's slope (-). ``None``: the
+        Initial standard deviation of the plane's slope (-). ``None``: the
         guarantee's slope bound taken as uniform, ``safety.slope_max / sqrt 3`` (the
         slope is a random walk, with no stationary spread to start from).
     tracker_shrink : float
-        The law takes the tracker's slope ``s`` shrunk towards zero as
+        The law takes the plane's slope ``s`` shrunk towards zero as
         ``s^3 / (s^2 + tracker_shrink^2 P_ss)`` (``P_ss`` its variance): a slope within
         about ``tracker_shrink`` standard deviations of zero is taken as none (the
         posterior of a seabed that is mostly level with sloped stretches), a larger one as
@@ -456,14 +456,10 @@ class Seabed:
         no reversion (the limit).
     slope_walk : float
         The local seabed slope is a random walk in distance of this intensity
-        (1/sqrt(m)): planes meeting at breaks. The exo-state's slope states share it,
-        and the slope tracker (a two-state filter of the depth and slope below the
-        vehicle whose slope the law takes) is its filter. 0: the seabed has no slope
-        beyond the harmonics' own, and there is no tracker (compiled out, ``#if
-        BF_TRACKER``).
-    depth_walk : float
-        The local depth below the vehicle beyond the integral of the slope, a random
-        walk of this intensity (m/sqrt(m)), the tracker's depth state.
+        (1/sqrt(m)): planes meeting at breaks. The plane's slope is the exo-state's last
+        element (``xi_0' = s``), and the law adds it to the first harmonic's slope. 0:
+        the seabed has no slope beyond the harmonics' own, and no plane (compiled out,
+        ``#if BF_TRACKER``).
     roughness_c : float
         The roughness, the relief the regulator rides over: a one-sided depth spectrum
         ``S(k) = roughness_c k^-roughness_beta`` (m^2 per rad/m, ``k`` in rad/m) on
@@ -484,7 +480,6 @@ class Seabed:
     harmonic_walk: float = 0.01
     harmonic_reversion: float = 0.04
     slope_walk: float = 0.02
-    depth_walk: float = 0.01
     roughness_c: float = 4.0e-5
     roughness_beta: float = 2.0
     roughness_k_hi: float = 6.283185307179586

@@ -225,15 +225,12 @@ def validate(cfg: Config) -> None:
 def _seabed(cfg: Config) -> None:
     """``[seabed]``: the stated seabed model (ranges: ``docs/parameters.md``)."""
     sb = cfg.seabed
-    for name in ("mean_walk", "harmonic_walk", "slope_walk", "depth_walk"):
+    for name in ("mean_walk", "harmonic_walk", "slope_walk"):
         if not 0.0 <= getattr(sb, name) <= 1.0:
             raise ConfigError(f"seabed.{name}", f"must be in [0, 1], got {getattr(sb, name):g}")
     if not 0.0 <= sb.harmonic_reversion <= 1.0:
         raise ConfigError("seabed.harmonic_reversion",
                           f"must be in [0, 1] 1/m, got {sb.harmonic_reversion:g}")
-    if sb.slope_walk > 0.0 and not sb.depth_walk > 0.0:
-        raise ConfigError("seabed.depth_walk", "must be > 0 with seabed.slope_walk > 0 "
-                          "(the tracker's depth)")
     if not 0.0 <= sb.roughness_c <= 10.0:
         raise ConfigError("seabed.roughness_c", f"must be in [0, 10], got {sb.roughness_c:g}")
     if not 0.0 <= sb.roughness_beta <= 6.0:

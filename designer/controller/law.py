@@ -9,6 +9,7 @@ import math
 from typing import TYPE_CHECKING
 
 from .safety import clearance, clr_cell, clr_row, footprint_pitch
+from .table import _basis
 
 if TYPE_CHECKING:
     from .reference import ReferenceController
@@ -31,18 +32,18 @@ def back(c: ReferenceController, flags: int, reinit: bool, kf: bool, pitch: floa
         c.eta2[0] = c.eta2[0] - applied
         c.z_s_hold = c.z_s_hold - applied
         c.z_hold = c.z_hold - applied
-        c.trk[0] = c.trk[0] - applied
         for i in range(c.hist):
             c.hist_buf[2 * i] = c.hist_buf[2 * i] - applied
     zf = c.z_s_hold
     if kf:
         n = c.n_xi
+        m = c.n_kf
         fe = 0.0
         var = 0.0
         for i in range(n):
             acc = 0.0
             for j in range(n):
-                acc = acc + c.P[i * n + j] * c.F[j]
+                acc = acc + c.P[i * m + j] * c.F[j]
             var = var + c.F[i] * acc
             fe = fe + c.F[i] * c.eta2[i]
         zf = fe - c.floor_sigmas * math.sqrt(var if var > 0.0 else 0.0)
@@ -51,26 +52,44 @@ def back(c: ReferenceController, flags: int, reinit: bool, kf: bool, pitch: floa
     return u, q, flags
 
 
-def capture(c: ReferenceController, xb: list[float], pw: float, pth: float, alpha: float
-            ) -> tuple[float, float, float]:
-    """The table's feed-forward scaled by the confidence ``E / (E + k2 V)`` of the
-    harmonic estimate ``xb`` the law takes (``bf_capture``; docs/capture.md).
+def plane(c: ReferenceController, b: float) -> tuple[float, float, float]:
+    """The regulator table at the first harmonic's slope component ``b`` (m) alone,
+    clamped to its reach, by barycentric interpolation of its values on the plane's
+    nodes (``bf_plane``; :func:`..params._plane_params`)."""
+    r = c.plane_reach
+    b = r if b > r else (-r if b < -r else b)
+    lb = _basis(b, c.plane_nodes, c.plane_weights, c.plane_tol)
+    v = c.plane_values
+    o0 = 0.0
+    o1 = 0.0
+    o2 = 0.0
+    for j, lj in enumerate(lb):
+        o0 = o0 + v[0][j] * lj
+        o1 = o1 + v[1][j] * lj
+        o2 = o2 + v[2][j] * lj
+    return o0, o1, o2
 
-    ``E = |xb|^2`` (m^2), ``V`` the trace of its covariance (m^2): the exo-state's
-    ``P``, with the slope tracker its slope component's ``P_ss / Omega_1^2``.
+
+def capture(c: ReferenceController, tv: tuple[float, float, float],
+            base: tuple[float, float, float]) -> tuple[float, float, float]:
+    """The table's feed-forward ``tv`` beyond the plane's ``base`` scaled by the confidence
+    ``E / (E + k2 V)`` of the harmonic estimate (``bf_capture``; docs/capture.md).
+
+    ``E = |xi_1 .. xi_2N|^2`` (m^2), ``V`` the trace of its covariance (m^2), the
+    exo-state's ``P``; ``base`` is the table at the plane's slope alone (zero without
+    one), which passes whole.
     """
     n = c.n_xi
+    m = c.n_kf
     e = 0.0
     v = 0.0
     for i in range(1, n):
-        e = e + xb[i - 1] * xb[i - 1]
-        if c.tracker and i == 2:
-            v = v + c.trk_p[2] / (c.Omega[0] * c.Omega[0])
-        else:
-            v = v + c.P[i * n + i]
+        e = e + c.eta2[i] * c.eta2[i]
+        v = v + c.P[i * m + i]
     d = e + c.cap_k2 * v
     w = e / d if d > 0.0 else 0.0
-    return w * pw, w * pth, w * alpha
+    return (base[0] + w * (tv[0] - base[0]), base[1] + w * (tv[1] - base[1]),
+            base[2] + w * (tv[2] - base[2]))
 
 
 def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
@@ -85,20 +104,21 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
         pz = 0.0
         for i in range(c.n_xi):
             pz = pz + c.F[i] * eta2[i]
-        xb = eta2[1:]
+        xb = eta2[1:c.n_xi]
+        base = (0.0, 0.0, 0.0)
         if kf and c.tracker:
-            # the slope tracker's slope below the vehicle, on the first harmonic
-            sl0 = 0.0
-            for i, om in enumerate(c.Omega):
-                sl0 = sl0 + om * eta2[2 + 2 * i]
-            st = c.trk[1]
+            # the plane's slope, on the first harmonic's slope component
+            st = eta2[c.n_xi]
             if c.trk_shrink2 > 0.0:
                 s2 = st * st
-                st = st * (s2 / (s2 + c.trk_shrink2 * c.trk_p[2]))
-            xb[1] = xb[1] + (st - sl0) / c.Omega[0]
+                st = st * (s2 / (s2 + c.trk_shrink2 * c.P[c.n_xi * c.n_kf + c.n_xi]))
+            st = st / c.Omega[0]
+            xb = [eta2[i] + (st if i == 2 else 0.0) for i in range(1, c.n_xi)]
+            # the table at the plane alone: the base the governor passes whole
+            base = plane(c, st)
         pw, pth, alpha, clamped = c.table(xb)
         if kf:
-            pw, pth, alpha = capture(c, xb, pw, pth, alpha)
+            pw, pth, alpha = capture(c, (pw, pth, alpha), base)
         if clamped:
             flags |= fl["TABLE_CLAMPED"]
             if not kf:
@@ -141,7 +161,7 @@ def law(c: ReferenceController, flags: int, zf: float, kf: bool, pitch: float
         lo = lou if lou > lo else lo
     if kf and not c.r_vertical and not c.outage_active:
         # the dive keeps the first echo in range (docs/capture.md)
-        sl = 0.0
+        sl = eta2[c.n_xi] if c.tracker else 0.0
         for i, om in enumerate(c.Omega):
             sl = sl + om * eta2[2 + 2 * i]
         alt = c.h_d - (eta1[0] - pz)

@@ -21,14 +21,17 @@ from .flags import FLAG_DOCS, FLAGS
 from .observer import fp_jac_source
 
 #: Members of ``struct bf_controller`` in order: name, C type, length (``None``: a
-#: scalar; ``"n_xi"``: 2N + 1; ``"n_xi2"``: (2N + 1)^2; ``"hist2"``: ``2 BF_HIST``) and
+#: scalar; ``"n_kf"``: the exo-state with the plane's slope, 2N + 2 (2N + 1 without
+#: ``seabed.slope_walk``); ``"n_kf2"``: its square; ``"hist2"``: ``2 BF_HIST``) and
 #: meaning with units. The template declares the
 #: struct from this list, :class:`..reference.ReferenceController` snapshots the same
 #: names, and the tests' ctypes mirror of the struct is built from it.
 STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
     ("eta1", "bf_real", 3,
      "[eta_z - z_ref (m; eta_z = depth + h_d), eta_w (m/s), eta_theta (rad)]"),
-    ("eta2", "bf_real", "n_xi", "exo-state estimate [xi_0 - z_ref (m), xi_1 .. xi_2N (m)]"),
+    ("eta2", "bf_real", "n_kf",
+     "exo-state estimate [xi_0 - z_ref (m), xi_1 .. xi_2N (m), the plane's slope s (-)]; "
+     "bf_step takes the first BF_N_XI = 2N + 1, s stays 0 there"),
     ("z_ref", "bf_real", None, "reference depth (m)"),
     ("q_prev", "bf_real", None, "previous q_ref (rad/s), input of the vehicle observer"),
     ("z_s_hold", "bf_real", None, "seabed depth - z_ref of the last valid altitude sample (m)"),
@@ -39,22 +42,18 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
     ("reject_count", "uint32_t", None, "altimeter samples rejected in a row by the gate"),
     ("outage_active", "uint32_t", None,
      "1 while the outage behaviour (climb, hold depth) is on"),
-    ("P", "bf_real", "n_xi2",
+    ("P", "bf_real", "n_kf2",
      "bf_step_range: covariance of the exo-state estimate, row-major (m^2)"),
     ("hist", "bf_real", "hist2",
      "bf_step_range: [depth - z_ref (m), pitch used (rad)] of the last BF_HIST periods"),
     ("hist_head", "uint32_t", None, "bf_step_range: index of the newest history pair"),
-    ("corr", "bf_real", "n_xi",
+    ("corr", "bf_real", "n_kf",
      "bf_step_range: Kalman correction still to apply, spread over a ping period (m)"),
     ("corr_left", "uint32_t", None, "bf_step_range: control periods left to spread corr over"),
     ("spd", "bf_real", None,
      "bf_step_range: speed scale delta, the seabed passes at V_d (1 + delta) (-)"),
-    ("p_xs", "bf_real", "n_xi", "bf_step_range: covariance of the exo-state and delta (m)"),
+    ("p_xs", "bf_real", "n_kf", "bf_step_range: covariance of the exo-state and delta (m)"),
     ("p_ss", "bf_real", None, "bf_step_range: variance of delta (-)"),
-    ("trk", "bf_real", 2,
-     "bf_step_range: slope tracker, [seabed depth below - z_ref (m), slope (-)]"),
-    ("trk_p", "bf_real", 3, "bf_step_range: its covariance [P_zz (m^2), P_zs (m), P_ss (-)]"),
-    ("trk_corr", "bf_real", 2, "bf_step_range: its correction still to apply (m, -)"),
     ("nu_last", "bf_real", None,
      "bf_step_range: innovation of the last echo the filter took, or of a shallower "
      "gated echo that agrees with the one before (m; < 0: shallower; the clearance layer's)"),
@@ -73,17 +72,17 @@ STATE_MEMBERS: tuple[tuple[str, str, int | str | None, str], ...] = (
 )
 
 #: C dimension of each symbolic length of :data:`STATE_MEMBERS`.
-_DIM_MACRO = {"n_xi": "BF_N_XI", "n_xi2": "BF_N_XI * BF_N_XI", "hist2": "2 * BF_HIST"}
+_DIM_MACRO = {"n_kf": "BF_N_KF", "n_kf2": "BF_N_KF * BF_N_KF", "hist2": "2 * BF_HIST"}
 
 
-def member_length(n: int | str | None, n_xi: int, hist: int) -> int:
+def member_length(n: int | str | None, n_kf: int, hist: int) -> int:
     """Number of elements of a :data:`STATE_MEMBERS` entry of length ``n`` (1 for a scalar)."""
     if n is None:
         return 1
-    return {"n_xi": n_xi, "n_xi2": n_xi * n_xi, "hist2": 2 * hist}.get(str(n), None) or int(n)
+    return {"n_kf": n_kf, "n_kf2": n_kf * n_kf, "hist2": 2 * hist}.get(str(n), None) or int(n)
 
 #: Schema version of :func:`controller_params`.
-PARAMS_SCHEMA = 7
+PARAMS_SCHEMA = 8
 # The compiled-in constants; values, units and reasons: designer/config/parameters.py.
 #: Largest valid ``|depth|`` (m); beyond it a depth sample is invalid.
 DEPTH_MAX = constant("DEPTH_MAX")
@@ -212,6 +211,37 @@ def _table_params(table: Any) -> dict[str, Any]:
     }
 
 
+#: Nodes of the plane's table (the regulator table along the first harmonic's slope
+#: component alone), Chebyshev points of the second kind over the table's reach.
+PLANE_NODES = int(constant("PLANE_NODES"))
+
+
+def _plane_params(table: dict[str, Any]) -> dict[str, Any]:
+    """The regulator table at ``(0, b, 0, ...)``, ``b`` the first harmonic's slope
+    component, on :data:`PLANE_NODES` Chebyshev points of ``[-R, R]`` (``R`` where the
+    table clamps that component): the feed-forward of a plane of slope ``Omega_1 b``
+    that the capture governor passes whole, by barycentric interpolation (one basis,
+    not a second table lookup; docs/seabed-model.md, "The plane's slope")."""
+    from .table import ReferenceTable  # here: the table module imports numpy only
+
+    ref = ReferenceTable(table)
+    reach = float(table["radius"]) if table["kind"] == "orbit" \
+        else float(table["axis_half_width"][1])
+    j = np.arange(PLANE_NODES)
+    nodes = reach * np.cos(np.pi * j / (PLANE_NODES - 1))
+    w = (-1.0) ** j
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    x = [0.0] * int(table["dim"])
+    vals = []
+    for b in nodes:
+        x[1] = float(b)
+        pw, pth, alpha, _ = ref(list(x))
+        vals.append((pw, pth, alpha))
+    return {"n": PLANE_NODES, "reach": reach, "nodes": _floats(nodes), "weights": _floats(w),
+            "tol": _hit_tol(nodes), "values": _floats(np.asarray(vals).T)}  # (3, n)
+
+
 def controller_params(design: Any) -> dict[str, Any]:
     """Everything the discrete-time controller needs, as plain data.
 
@@ -276,6 +306,7 @@ def controller_params(design: Any) -> dict[str, Any]:
     outage_ratio = float(sf.outage_s) / dt
     outage_steps = int(round(outage_ratio)) if abs(outage_ratio - round(outage_ratio)) < 1e-9 \
         else int(math.floor(outage_ratio))
+    table = _table_params(design.table)
     rng = range_params(cfg, S, dt)
     clr = dict(design.clearance) if design.clearance else clearance_params(cfg, dt)
     clr["gain"] = 2.0 * float(lim.q_max) / float(clr["band_m"])
@@ -326,7 +357,8 @@ def controller_params(design: Any) -> dict[str, Any]:
         "alt_age_cap": ALT_AGE_CAP,
         "state": [{"name": name, "ctype": ctype,
                    "dim": "" if n is None else _DIM_MACRO.get(str(n), str(n)),
-                   "length": member_length(n, n_xi, int(rng["hist"])), "doc": doc}
+                   "length": member_length(n, int(rng["n_kf"]), int(rng["hist"])),
+                   "doc": doc}
                   for name, ctype, n, doc in STATE_MEMBERS],
         "range": rng,
         "clearance": clr,
@@ -335,7 +367,8 @@ def controller_params(design: Any) -> dict[str, Any]:
         "flags": dict(FLAGS),
         "flag_docs": dict(FLAG_DOCS),
         "c_docs": c_comments(),
-        "table": _table_params(design.table),
+        "table": table,
+        "plane": _plane_params(table),
     }
 
 

@@ -159,8 +159,6 @@ class ReferenceController:
     _p_reset = seabed.p_reset
     _spread = seabed.spread
     _model_test = seabed.model_test
-    _trk_predict = seabed.trk_predict
-    _trk_update = seabed.trk_update
     _reseed = seabed.reseed
     _back = law.back
     _law = law.law
@@ -199,6 +197,12 @@ class ReferenceController:
         self.age_cap = int(p["alt_age_cap"])
         self.flags = dict(p["flags"])
         self.table = ReferenceTable(p["table"])
+        pl = p["plane"]
+        self.plane_reach = float(pl["reach"])
+        self.plane_nodes = [float(v) for v in pl["nodes"]]
+        self.plane_weights = [float(v) for v in pl["weights"]]
+        self.plane_tol = float(pl["tol"])
+        self.plane_values = [[float(v) for v in row] for row in pl["values"]]
         r = p["range"]
         self.r_vertical = bool(r["vertical"])
         self.r_mount = float(r["mount"])
@@ -217,7 +221,8 @@ class ReferenceController:
         self.floor_sigmas = float(r["floor_sigmas"])
         self.gate_sigmas = float(r["gate_sigmas"])
         self.p_min = float(r["p_min"])
-        self.corr = [0.0] * self.n_xi
+        self.n_kf = int(r["n_kf"])
+        self.corr = [0.0] * self.n_kf
         self.corr_left = 0
         self.sigma_pitch = float(r["sigma_pitch"])
         self.rot_dt = [float(v) for v in r["rot_dt"]]
@@ -227,12 +232,7 @@ class ReferenceController:
         self.r_lobe = float(r["sidelobe"])
         self.lobe_reach = float(r["lobe_reach"])
         self.tracker = bool(r["tracker"])
-        self.trk_q_dt = [float(v) for v in r["trk_q_dt"]]
-        self.trk_p0 = [float(v) for v in r["trk_p0"]]
         self.trk_shrink2 = float(r["trk_shrink2"])
-        self.trk = [0.0, 0.0]
-        self.trk_p = [0.0, 0.0, 0.0]
-        self.trk_corr = [0.0, 0.0]
         self.nu_last = 0.0
         self.captured = 0
         self.spread_max, self.amp_max = int(r["spread_max"]), float(r["amp_max"])
@@ -263,14 +263,14 @@ class ReferenceController:
         self.cmd_a = float(cap["cmd_a"])
         self.q_cmd = 0.0
         self.spd = 0.0
-        self.p_xs = [0.0] * self.n_xi
+        self.p_xs = [0.0] * self.n_kf
         self.p_ss = 0.0
 
-        self.P = [0.0] * (self.n_xi * self.n_xi)
+        self.P = [0.0] * (self.n_kf * self.n_kf)
         self.hist_buf = [0.0] * (2 * self.hist)
         self.hist_head = 0
         self.eta1 = [0.0, 0.0, 0.0]
-        self.eta2 = [0.0] * self.n_xi
+        self.eta2 = [0.0] * self.n_kf
         self.z_ref = 0.0
         self.q_prev = 0.0
         self.z_s_hold = 0.0
@@ -291,7 +291,7 @@ class ReferenceController:
     @property
     def state(self) -> np.ndarray:
         """Absolute ``[eta1, eta2]`` (m, m/s, rad), length ``3 + 2N + 1``, as ``bf_get_state``."""
-        out = self.eta1 + self.eta2
+        out = self.eta1 + self.eta2[:self.n_xi]
         out[0] = self.eta1[0] + self.z_ref
         out[3] = self.eta2[0] + self.z_ref
         return np.array(out)
@@ -304,7 +304,7 @@ class ReferenceController:
     @property
     def eta2_abs(self) -> list[float]:
         """Absolute exo-state estimate ``[xi_0 (m), xi_1 .. xi_2N (m)]``."""
-        return [self.eta2[0] + self.z_ref] + self.eta2[1:]
+        return [self.eta2[0] + self.z_ref] + self.eta2[1:self.n_xi]
 
     def seabed_estimate(self) -> float:
         """The seabed observer's output ``F eta2`` as an absolute depth (m), as
@@ -338,7 +338,7 @@ class ReferenceController:
                 new[name] = cast(snap[name])
                 continue
             v = [cast(x) for x in snap[name]]
-            if len(v) != member_length(n, self.n_xi, self.hist):
+            if len(v) != member_length(n, self.n_kf, self.hist):
                 raise ValueError(f"snapshot has the wrong dimensions of {name}")
             new[name] = v
         for name, v in new.items():
@@ -353,7 +353,7 @@ class ReferenceController:
     def _reset(self) -> None:
         """Observers from ``depth_last`` and ``z_s_hold`` (as ``bf_reset`` in C)."""
         self.eta1 = [(self.depth_last - self.z_ref) + self.h_d, 0.0, 0.0]
-        self.eta2 = [self.z_s_hold] + [0.0] * (self.n_xi - 1)
+        self.eta2 = [self.z_s_hold] + [0.0] * (self.n_kf - 1)
         self.q_prev = 0.0
         self.reject_count = 0
         self.outage_active = 0
@@ -424,7 +424,7 @@ class ReferenceController:
                 flags |= fl["ALT_OUTLIER"]
             else:
                 if in_outage:
-                    self.eta2 = [cand] + [0.0] * (self.n_xi - 1)
+                    self.eta2 = [cand] + [0.0] * (self.n_xi - 1) + self.eta2[self.n_xi:]
                 self._accept(cand)
         else:
             flags |= self._no_sample(fresh)
@@ -446,7 +446,7 @@ class ReferenceController:
                 acc = acc + self.m2[i] * innov
                 new[i] = eta2[i] + acc
             if self._bounded(new):
-                self.eta2 = new
+                self.eta2 = new + eta2[n:]
             else:
                 reinit = True
         return self._back(flags, reinit, False, math.nan)
@@ -494,7 +494,7 @@ class ReferenceController:
         """
         depth, rng, pitch = float(depth), float(rng), float(pitch)
         fl = self.flags
-        n = self.n_xi
+        n = self.n_kf
         flags, reinit, depth_used = self._front(depth)
         head = self.hist_head + 1
         if head >= self.hist:
@@ -504,8 +504,6 @@ class ReferenceController:
         self.hist_buf[2 * head + 1] = pitch if self._pitch_ok(pitch) else self.eta1[2]
         if not reinit:
             self._kf_predict()
-            if self.tracker:
-                self._trk_predict()
             self._spread()
         if fresh and self._range_ok(rng):
             lat = self.r_delay + self.r_two_over_c * rng
@@ -547,7 +545,6 @@ class ReferenceController:
                         if abs(dz) > lob:
                             lob = abs(dz)
             s = sig * sig + gp * gp + lob * lob
-            r2 = s
             ph = [0.0] * n
             pd = 0.0
             for i in range(n):
@@ -557,30 +554,35 @@ class ReferenceController:
                 ph[i] = acc
                 s = s + h[i] * acc
                 pd = pd + self.p_xs[i] * h[i]
-            gate = self.gate_sigmas * math.sqrt(s)
-            if gate < self.gate_m:
-                gate = self.gate_m
+            # the echo's dating error: the latency may be off the design's within
+            # safety.latency_margin_s, over which the pitch turns at q_prev and the
+            # vehicle moves V_d
+            gl = (lev * abs(self.q_prev) + self.V_d * abs(sl)) * self.lat_sigma
+            glat = self.gate_sigmas * math.sqrt(s + gl * gl)
+            gate = glat if glat > self.gate_m else self.gate_m
             in_outage = self.alt_age_steps > self.outage_steps
             if self._gate(abs(nu), gate):
-                # the echo's dating error (for the model test)
-                gl = (lev * abs(self.q_prev) + self.V_d * abs(sl)) * self.lat_sigma
                 flags |= fl["ALT_OUTLIER"]
-                glat = self.gate_sigmas * math.sqrt(s + gl * gl)
-                if self._model_test(nu, gate, glat):
+                if self._model_test(nu, gate):
                     self._reseed(zpt)
                     self._accept(zpt)
                     flags |= fl["MODEL_RESET"]
-                elif (self.run_n >= 2 or abs(nu) <= glat) and nu < self.nu_last:
-                    # a shallower seabed that a dating error explains, or that two
-                    # gated echoes in a row agree on: the clearance layer heeds it
+                elif self.run_n >= 2 and nu < self.nu_last:
+                    # a shallower seabed that two gated echoes in a row agree on: the
+                    # clearance layer heeds it
                     self.nu_last = nu
             else:
                 self.run_n = 0
                 if in_outage:
                     self._reseed(zpt)
                 elif not reinit:
-                    if self.tracker:
-                        self._trk_update(d, zpt, r2)
+                    if abs(nu) > glat and not (nu * self.nu_last > 0.0
+                                               and abs(self.nu_last) > glat):
+                        # beyond the statistical gate, within gate_m, and the echo before
+                        # not as far off on the same side: taken as a sample gate_sigmas
+                        # std off (its variance inflated, Huber's rule)
+                        sw = nu / self.gate_sigmas
+                        s = sw * sw
                     self._kf_update(ph, pd, nu, s)
                     self.nu_last = nu
                 self._accept(zpt)
@@ -592,8 +594,7 @@ class ReferenceController:
         if not reinit and not (self._bounded(self.eta2) and self._bounded(self.P)
                                and self._bounded(self.p_xs)
                                and self._bounded([self.p_ss, self.spd])
-                               and self._bounded(self.trk + self.trk_p)
                                and (self.corr_left == 0
-                                    or self._bounded(self.corr + self.trk_corr))):
+                                    or self._bounded(self.corr))):
             reinit = True
         return self._back(flags, reinit, True, pitch)

@@ -81,12 +81,17 @@ def clearance(c: ReferenceController, q: float, flags: int, zf: float, u: float,
     i, f = clr_cell((th - c.clr_theta0) * c.clr_inv_dth, c.clr_n)
     # the rise ahead: the estimated slope below (raised floor_sigmas std), at most
     # slope_max steeper, and no steeper than the larger of the two
-    n = c.n_xi
-    sl = 0.0
-    vs = 0.0
+    n = c.n_kf
+    ns = c.n_xi  # the plane's slope, when the model has one
+    # the plane's slope where it rises ahead (a falling plane is not credited, as in
+    # the dive bound), its variance and covariances with the harmonics' always
+    sl = (c.eta2[ns] if c.eta2[ns] < 0.0 else 0.0) if c.tracker else 0.0
+    vs = c.P[ns * n + ns] if (kf and c.tracker) else 0.0
     for a, om in enumerate(c.Omega):
         sl = sl + om * c.eta2[2 + 2 * a]
         if kf:
+            if c.tracker:
+                vs = vs + 2.0 * (om * c.P[(2 + 2 * a) * n + ns])
             for b, om2 in enumerate(c.Omega):
                 vs = vs + om * (om2 * c.P[(2 + 2 * a) * n + 2 + 2 * b])
     su = c.floor_sigmas * math.sqrt(vs if vs > 0.0 else 0.0) - sl

@@ -1,8 +1,8 @@
 """The seabed estimator of the echo-sounder path in the Python reference: the answering
 direction, the measurement row ``H(d)`` (the exo-system's ``F exp(S d / V_d)``, damped as
-the prediction damps it), the exo-state Kalman filter with its speed scale, the slope
-tracker and the spreading of the corrections
-(``bf_answer`` ... ``bf_trk_update`` of the generated C; :mod:`.reference`)."""
+the prediction damps it, and the plane's slope), the exo-state Kalman filter with its
+speed scale and the spreading of the corrections
+(``bf_answer`` ... ``bf_spread`` of the generated C; :mod:`.reference`)."""
 
 from __future__ import annotations
 
@@ -37,13 +37,15 @@ def answer(c: ReferenceController, a: float, slope: float) -> float:
 
 def row(c: ReferenceController, d: float) -> list[float]:
     """``H(d) = F exp((S - lambda V_d I_h) |d| / V_d)``, the harmonics damped as the
-    prediction damps them (``bf_row``; design notes, item 17)."""
-    h = [1.0] + [0.0] * (c.n_xi - 1)
+    prediction damps them, and the plane's slope ``d`` (``bf_row``; design notes, item 17)."""
+    h = [1.0] + [0.0] * (c.n_kf - 1)
     g = math.exp(-(c.damp_m * abs(d)))
     for i, om in enumerate(c.Omega):
         ang = om * d
         h[1 + 2 * i] = g * math.cos(ang)
         h[2 + 2 * i] = g * math.sin(ang)
+    if c.tracker:
+        h[c.n_xi] = d
     return h
 
 
@@ -58,13 +60,14 @@ def slope(c: ReferenceController, xi: list[float], d: float) -> float:
         sl = sl + om * (ca * xi[2 + 2 * i] - sa * xi[1 + 2 * i])
         hv = hv + (ca * xi[1 + 2 * i] + sa * xi[2 + 2 * i])
     k = c.damp_m if d > 0.0 else (-c.damp_m if d < 0.0 else 0.0)
-    return math.exp(-(c.damp_m * abs(d))) * (sl - k * hv)
+    sl = math.exp(-(c.damp_m * abs(d))) * (sl - k * hv)
+    return sl + xi[c.n_xi] if c.tracker else sl
 
 
 def kf_predict(c: ReferenceController) -> None:
     """``xi <- Phi (I + delta dt S) xi`` and the covariance of ``(xi, delta)``, ``g =
     dt S Phi xi`` its Jacobian in ``delta`` (``bf_kf_predict``)."""
-    n = c.n_xi
+    n = c.n_kf
     Phi, P = c.Phi, c.P
     x = [0.0] * n
     y = [0.0] * n
@@ -90,6 +93,10 @@ def kf_predict(c: ReferenceController) -> None:
         ya = y[a]
         y[a] = ya + c.spd * (w * y[b])
         y[b] = y[b] - c.spd * (w * ya)
+    if c.tracker:
+        # the plane: xi_0 gains V_d dt s a period, (1 + delta) of it at the actual speed
+        g[0] = (c.V_d * c.dt) * x[c.n_xi]
+        y[0] = y[0] + c.spd * ((c.V_d * c.dt) * y[c.n_xi])
     t = [[0.0] * n for _ in range(n)]
     for i in range(n):
         c.eta2[i] = x[i] + c.spd * g[i]
@@ -117,7 +124,7 @@ def kf_predict(c: ReferenceController) -> None:
 
 def kf_update(c: ReferenceController, ph: list[float], pd: float, nu: float, s: float) -> None:
     """The Kalman update, ``pd = p_xs . H`` (``bf_kf_update``)."""
-    n = c.n_xi
+    n = c.n_kf
     P = c.P
     k = [0.0] * n
     for i in range(n):
@@ -148,16 +155,13 @@ def kf_update(c: ReferenceController, ph: list[float], pd: float, nu: float, s: 
 
 def p_reset(c: ReferenceController) -> None:
     """``P = diag(P0)``, no correction pending (``bf_p_reset``)."""
-    n = c.n_xi
+    n = c.n_kf
     c.P = [0.0] * (n * n)
     for i in range(n):
         c.P[i * n + i] = c.p0[i]
     c.p_xs = [0.0] * n
     c.p_ss = c.speed_p0
-    c.corr_left = 0  # corr and trk_corr are read only while corr_left > 0
-    c.trk = [c.eta2[0], 0.0]
-    c.trk_p = [c.trk_p0[0], 0.0, c.trk_p0[1]]
-    c.trk_corr = [0.0, 0.0]
+    c.corr_left = 0  # corr is read only while corr_left > 0
     c.nu_last = 0.0
     c.captured = 0  # a new seabed estimate: not yet flown at the target over it
     c.run_n = 0  # the model test's run
@@ -170,15 +174,10 @@ def spread(c: ReferenceController) -> None:
     the collocation box's half-width ``amp_max`` (``bf_spread``)."""
     if c.corr_left > 0:
         f = 1.0 / float(c.corr_left)
-        for i in range(c.n_xi):
+        for i in range(c.n_kf):
             dx = c.corr[i] * f
             c.eta2[i] = c.eta2[i] + dx
             c.corr[i] = c.corr[i] - dx
-        if c.tracker:
-            for i in range(2):
-                dx = c.trk_corr[i] * f
-                c.trk[i] = c.trk[i] + dx
-                c.trk_corr[i] = c.trk_corr[i] - dx
         c.corr_left -= 1
     # a harmonic of at most amp_max (the collocation box's half-width) stays in the box at
     # every phase: a larger estimate is projected back onto it, the depth below and,
@@ -198,16 +197,12 @@ def spread(c: ReferenceController) -> None:
             c.eta2[1 + 2 * i] = an
 
 
-def model_test(c: ReferenceController, nu: float, gate: float, glat: float) -> bool:
+def model_test(c: ReferenceController, nu: float, gate: float) -> bool:
     """The seabed model test (``bf_model_test``; docs/seabed-model.md, "Model rejection"):
-    a gated echo of innovation ``nu`` (m) extends the run when it agrees with the run's
-    last (the same sign, within ``gate``, m); one within ``glat`` (m, the gate widened by
-    the echo's dating error) ends it; True when the run's independent echoes,
-    ``1 + (m - 1) (1 - a) / (1 + a)`` with ``a = exp(-ds / L)`` over its mean spacing,
-    reach ``model_run``."""
-    if abs(nu) <= glat:
-        c.run_n = 0
-        return False
+    a gated echo of innovation ``nu`` (m; the gate holds its dating error) extends the
+    run when it agrees with the run's last (the same sign, within ``gate``, m); True when
+    the run's independent echoes, ``1 + (m - 1) (1 - a) / (1 + a)`` with
+    ``a = exp(-ds / L)`` over its mean spacing, reach ``model_run``."""
     if c.run_n > 0 and nu * c.run_nu > 0.0 and abs(nu - c.run_nu) <= gate:
         c.run_n += 1
     else:
@@ -226,42 +221,7 @@ def model_test(c: ReferenceController, nu: float, gate: float, glat: float) -> b
     return n >= float(c.model_run)
 
 
-def trk_predict(c: ReferenceController) -> None:
-    """The slope tracker over one period (``bf_trk_predict``)."""
-    dx = (c.V_d + c.V_d * c.spd) * c.dt
-    pzs = c.trk_p[1]
-    pss = c.trk_p[2]
-    c.trk[0] = c.trk[0] + dx * c.trk[1]
-    if c.corr_left > 0:
-        c.trk_corr[0] = c.trk_corr[0] + dx * c.trk_corr[1]
-    c.trk_p[0] = c.trk_p[0] + dx * (2.0 * pzs + dx * pss) + c.trk_q_dt[0]
-    c.trk_p[1] = pzs + dx * pss
-    c.trk_p[2] = pss + c.trk_q_dt[1]
-
-
-def trk_update(c: ReferenceController, d: float, z: float, r2: float) -> None:
-    """The slope tracker's update with the sample ``z`` placed ``d`` ahead, of
-    variance ``r2`` (``bf_trk_update``; before :meth:`_kf_update`)."""
-    pending = c.corr_left > 0
-    z0 = c.trk[0] + c.trk_corr[0] if pending else c.trk[0]
-    s0 = c.trk[1] + c.trk_corr[1] if pending else c.trk[1]
-    p = c.trk_p
-    a = p[0] + d * p[1]
-    b = p[1] + d * p[2]
-    s = r2 + (a + d * b)
-    nu = z - (z0 + d * s0)
-    kz = a / s
-    ks = b / s
-    c.trk_corr[0] = (c.trk_corr[0] if pending else 0.0) + kz * nu
-    c.trk_corr[1] = (c.trk_corr[1] if pending else 0.0) + ks * nu
-    v = p[0] - a * kz
-    p[0] = v if v >= c.p_min else c.p_min
-    p[1] = p[1] - a * ks
-    v = p[2] - b * ks
-    p[2] = v if v >= c.p_min else c.p_min
-
-
 def reseed(c: ReferenceController, zpt: float) -> None:
     """The seabed as flat at the echo ``zpt`` (m, rel. ``z_ref``), ``P = P0`` (``bf_reseed``)."""
-    c.eta2 = [zpt] + [0.0] * (c.n_xi - 1)
+    c.eta2 = [zpt] + [0.0] * (c.n_kf - 1)
     c._p_reset()

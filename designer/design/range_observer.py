@@ -108,10 +108,11 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         ``speed_q_dt`` (initial variance and process noise per period of the speed
         scale ``delta``, -), ``speed_max`` (bound of ``|delta|``), ``sidelobe``
         (rad; 0: none) and ``lobe_reach`` (rad: a lobe may answer within it of the
-        seabed normal); ``tracker`` (the slope tracker is on), ``trk_q_dt`` (its process
-        noise per period: depth m^2, slope -), ``trk_p0`` (its initial variances) and
+        seabed normal); ``tracker`` (the plane's slope is the exo-state's last element),
+        ``n_kf`` (the exo-state's length with it: 2N + 2, else 2N + 1) and
         ``trk_shrink2`` (``tracker_shrink^2``: the law's slope ``s^3 / (s^2 +
-        trk_shrink2 P_ss)``; 0: ``s``).
+        trk_shrink2 P_ss)``; 0: ``s``). ``Phi``, ``q_dt`` and ``p0`` have ``n_kf``
+        entries.
     """
     sensors = from_config(cfg)
     e = sensors.echo
@@ -124,7 +125,7 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
     hw = float(cfg.half_width)
     rate = V_d / T_x  # horizons per second (1/s)
     spread = ping_steps(sensors, float(cfg.sampling.dt_altimeter), dt)
-    # Q, the harmonics' reversion, the tracker and the roughness's share of R: the
+    # Q, the harmonics' reversion, the plane's slope and the roughness's share of R: the
     # stated seabed model ([seabed], docs/seabed-model.md)
     noise = seabed_noise(cfg, dt, spread * dt)
     rho = noise.rho
@@ -137,6 +138,12 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         Phi[b, a] = -(rho * math.sin(w))
         Phi[b, b] = rho * math.cos(w)
     q_dt = list(noise.q_dt)
+    if noise.tracker:
+        # the plane's slope s (the exo-state's last element): xi_0' = s in x, so
+        # xi_0 gains V_d dt s per period (docs/seabed-model.md)
+        Phi = np.pad(Phi, ((0, 1), (0, 1)))
+        Phi[n, n] = 1.0
+        Phi[0, n] = V_d * dt
     # the prior at a (re)seed: the mean depth within the design's amplitude; each
     # harmonic coefficient within the box (harmonic i: 1/i of it), or the seabed
     # model's stationary variance q / (1 - rho^2) where the harmonics revert and that
@@ -146,6 +153,10 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         hw_i = hw / (i + 1)
         for q in q_dt[1 + 2 * i:3 + 2 * i]:
             p0.append(min(hw_i * hw_i, q / (1.0 - rho * rho)) if rho < 1.0 else hw_i * hw_i)
+    if noise.tracker:
+        # the slope, a random walk with no stationary spread: uniform within the
+        # guarantee's bound (+/- slope_max: std slope_max / sqrt 3) unless given
+        p0.append(tracker_slope_sigma(cfg) ** 2)
     pencil = e.n_rays == 1
     # the direction the echo is placed with: the observer's pitch estimate without
     # an AHRS; with one, its noise and bias, never less than the answering-direction
@@ -208,14 +219,10 @@ def range_params(cfg: Config, S: np.ndarray, dt: float) -> dict[str, Any]:
         # the roughness's correlation length (m; 0: no roughness): the model test counts
         # correlated gated echoes as fewer independent ones (docs/seabed-model.md)
         "rough_len": float(noise.roughness_len) if noise.roughness_var > 0.0 else 0.0,
-        # the slope tracker (the model's slope process, seabed.slope_walk): depth and
-        # slope below the vehicle, random walks in the distance travelled
+        # the plane's slope (the model's slope process, seabed.slope_walk): the
+        # exo-state's last element, n_kf = 2N + 2; none: n_kf = 2N + 1
         "tracker": noise.tracker,
-        "trk_q_dt": list(noise.trk_q_dt),
-        # the tracker's prior: the depth within the design's amplitude; the slope, a
-        # random walk with no stationary spread, uniform within the guarantee's bound
-        # (+/- slope_max: std slope_max / sqrt 3) unless given
-        "trk_p0": [float(cfg.exo.amplitude) ** 2, tracker_slope_sigma(cfg) ** 2],
+        "n_kf": n + (1 if noise.tracker else 0),
         "trk_shrink2": float(ro.tracker_shrink) ** 2,
     }
 
@@ -237,22 +244,6 @@ def steady_gain(rp: dict[str, Any], F: np.ndarray, h_d: float, dt: float
     Fm = np.asarray(F, dtype=float).reshape(1, -1)
     P = scipy.linalg.solve_discrete_are(Phi_T.T, Fm.T, Q_T, np.array([[sigma * sigma]]))
     k = (P @ Fm.T / float((Fm @ P @ Fm.T)[0, 0] + sigma * sigma)).ravel()
-    return k, T
-
-
-def tracker_gain(rp: dict[str, Any], V_d: float, h_d: float, dt: float
-                 ) -> tuple[np.ndarray, float]:
-    """The slope tracker's steady-state Kalman gain ``[k_z, k_s]`` over one ping period
-    ``T`` (s), for a vertical echo from level flight at ``h_d`` (m), as
-    :func:`steady_gain`: ``F_T = [[1, V_d T], [0, 1]]``, ``H = [1, 0]``."""
-    n_ping = int(rp["spread"])
-    T = n_ping * dt
-    F_T = np.array([[1.0, V_d * T], [0.0, 1.0]])
-    Q_T = np.diag(np.maximum(np.asarray(rp["trk_q_dt"]) * n_ping, P_MIN))
-    sigma = rp["sigma0"] + rp["sigma_rel"] * float(h_d)
-    Hm = np.array([[1.0, 0.0]])
-    P = scipy.linalg.solve_discrete_are(F_T.T, Hm.T, Q_T, np.array([[sigma * sigma]]))
-    k = (P @ Hm.T / float(P[0, 0] + sigma * sigma)).ravel()
     return k, T
 
 
@@ -288,9 +279,9 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
       (its own ``L2``): seabed channel ``+ tilt_coupling(h_d, theta_0 + mu, s)
       (theta - theta_0)``, the loop the issue measured on Bering.
 
-    With the slope tracker on, the ``range_*`` loops carry it too (its gain
-    :func:`tracker_gain` as ``k / T``, fed the same coupled sample), and the law takes
-    its slope in place of the exo-state's with the shrinkage's slope ``0``, ``1`` or
+    With the plane's slope in the filter's exo-state (``seabed.slope_walk > 0``), the
+    ``range_*`` loops carry it in ``eta2`` (``xi_0' = V_d s``), and the law adds it to
+    the first harmonic's slope with the shrinkage's slope ``0``, ``1`` or
     ``1.125`` (its range: ``d/ds s^3 / (s^2 + a)`` is within ``[0, 9/8]``); the worst
     of the three is reported.
 
@@ -311,25 +302,31 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
     dt = float(cfg.sampling.dt_control)
     rp = range_params(cfg, S, dt)
     h = float(cfg.mission.h_d)
-    k, T = steady_gain(rp, F.ravel(), h, dt)
+    trk = bool(rp["tracker"])
+    nk = int(rp["n_kf"])
+    V_d = float(cfg.mission.V_d)
+    # the filter's exo-system: S with the plane's slope (xi_0' = V_d s in time)
+    S_k = np.zeros((nk, nk))
+    S_k[:n, :n] = S
+    if trk:
+        S_k[0, n] = V_d
+    F_k = np.zeros((1, nk))
+    F_k[:, :n] = F
+    k, T = steady_gain(rp, F_k.ravel(), h, dt)
     mu = float(rp["mount"])
     lq = np.hstack([K, Gam - K @ Pi])  # q = K eta1 + (Gamma - K Pi) eta2
-    V_d = float(cfg.mission.V_d)
-    trk = bool(rp["tracker"])
-    kt = tracker_gain(rp, V_d, h, dt)[0] / T if trk else np.zeros(2)
     omega = float(rp["Omega"][0])
     ib = 3 + 2  # column of xi_b (first harmonic) in lq
 
     def loop1(obs: np.ndarray, c_est: float, c_true: float, ff: float | None) -> float:
-        # state [x_p, eta1, eta2(, tracker z, s)]; seabed channel y - F eta2 with
+        # state [x_p, eta1, eta2]; seabed channel y - F eta2 with
         # y = c_est eta_theta + c_true theta (xi = 0: the loop, not the seabed)
-        nt = 0 if ff is None else 2
-        nn = 6 + n + nt
+        m_x = nk if obs.shape[0] == nk else n
+        nn = 6 + m_x
         law = np.zeros((1, nn))
         law[:, 3:6 + n] = lq
-        if ff is not None:  # the tracker's slope (times ff) in place of Omega xi_b
-            law[0, 6 + n + 1] = lq[0, ib] * ff / omega
-            law[0, 3 + ib] = 0.0
+        if ff is not None and m_x > n:  # the plane's slope (times ff) on the first harmonic
+            law[0, 6 + n] = lq[0, ib] * ff / omega
         m = np.zeros((nn, nn))
         m[0:3, 0:3] = A
         m[0:3, :] += B @ law
@@ -337,16 +334,10 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
         m[3:6, :] += B @ law
         m[3:6, 0:1] += -l1  # d eta1 = f_p - L1 (z - eta_z), eq. (11a)
         m[3:6, 3:4] += l1
-        m[6:6 + n, 6:6 + n] = S - obs @ F
-        m[6:6 + n, 5] += (obs * c_est).ravel()
-        m[6:6 + n, 2] += (obs * c_true).ravel()
-        if ff is not None:  # d z_t = V_d s_t + k_z (y - z_t), d s_t = k_s (y - z_t)
-            it = 6 + n
-            m[it, it + 1] = V_d
-            for row, kk in ((it, kt[0]), (it + 1, kt[1])):
-                m[row, it] -= kk
-                m[row, 5] += kk * c_est
-                m[row, 2] += kk * c_true
+        Sx, Fx = (S_k, F_k) if m_x > n else (S, F)
+        m[6:, 6:] = Sx - obs @ Fx
+        m[6:, 5] += (obs * c_est).ravel()
+        m[6:, 2] += (obs * c_true).ravel()
         return float(np.max(np.linalg.eigvals(m).real))
 
     def loop(obs: np.ndarray, c_est: float, c_true: float, ranged: bool = True) -> float:
@@ -357,7 +348,7 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
     env = float(np.radians(cfg.limits.theta_max_deg - cfg.safety.pitch_margin_deg))
     thetas = np.linspace(-env, env, 9)
     slopes = np.tan(np.linspace(-env, env, 9))
-    kc = (k / T).reshape(n, 1)
+    kc = (k / T).reshape(nk, 1)
     out: dict[str, Any] = {"range_ahrs": {"max_re": loop(kc, 0.0, 0.0)}}
     for key, obs in (("range_no_ahrs", kc), ("altitude_as_range", -l2)):
         worst, at = -math.inf, (0.0, 0.0)
@@ -380,7 +371,6 @@ def echo_loop_margins(cfg: Config, model: Any, gains: Any) -> dict[str, Any]:
             break
     out["altitude_as_range"]["flat_critical_pitch_deg"] = crit
     out["kalman_gain"] = [float(v) for v in k]
-    out["tracker_gain"] = [float(v) for v in kt * T] if trk else None
     out["ping_period_s"] = T
     return out
 

@@ -10,14 +10,10 @@ adds the variance ``w^2 V_d dt`` per period:
   ``harmonic_walk / i`` reverting to zero at ``harmonic_reversion`` per metre (a
   first-order Gauss-Markov process in ``x``): ``Phi``'s harmonic blocks are damped by
   ``rho = exp(-harmonic_reversion V_d dt)``;
-* the local slope: a random walk ``slope_walk`` (1/sqrt(m)). The slope below the
-  vehicle is ``sum_i Omega_i xi_b,i`` in the exo-state; a slope increment ``ds`` at the
-  vehicle enters harmonic ``i``'s slope component with the weight of its sine, whose
-  mean square over a period is 1/2, and the ``N`` harmonics share it equally, so the
-  slope variance ``v`` per period gives each sine state ``v / (2 N Omega_i^2)``. The
-  slope tracker's slope is the same walk (the slope below the vehicle itself, weight
-  1), its depth the walk ``depth_walk``; ``slope_walk = 0``: no slope process, no
-  tracker;
+* the local slope: a random walk ``slope_walk`` (1/sqrt(m)), the plane's slope ``s``,
+  the exo-state's last element (``xi_0' = s`` in ``x``: planes meeting at breaks); the
+  slope below the vehicle is ``s + sum_i Omega_i xi_b,i``; ``slope_walk = 0``: no slope
+  process, no plane;
 * the roughness ``r(x)``, the relief the regulator rides over: above both the
   exo-system's band, ``(N + 1/2) 2 pi / T_x``, and the wavenumber ``omega_cl / V_d`` of
   the vehicle's closed-loop bandwidth (the modulus of the slowest eigenvalue of
@@ -77,7 +73,6 @@ class SeabedNoise:
     q_dt: list[float]
     rho: float
     tracker: bool
-    trk_q_dt: list[float]
     k_lo: float
     roughness_var: float
     roughness_len: float
@@ -148,15 +143,16 @@ def seabed_noise(cfg: Config, dt: float, ping_s: float) -> SeabedNoise:
     """
     sb = cfg.seabed
     N = int(cfg.exo.N)
-    T_x = float(cfg.exo.T_x)
     V_d = float(cfg.mission.V_d)
     dx = V_d * dt  # m per control period
     slope_var = float(sb.slope_walk) ** 2 * dx  # slope variance per period (-)
     q_dt = [float(sb.mean_walk) ** 2 * dx]
     for i in range(N):
-        omega = 2.0 * math.pi * (i + 1) / T_x
         q_h = (float(sb.harmonic_walk) / (i + 1)) ** 2 * dx
-        q_dt += [q_h, q_h + slope_var / (2.0 * N * omega * omega)]
+        q_dt += [q_h, q_h]
+    tracker = bool(sb.slope_walk > 0.0)
+    if tracker:
+        q_dt.append(slope_var)  # the plane's slope, the exo-state's last element
     k_lo = ride_over_wavenumber(cfg)
     var = power_law_variance(float(sb.roughness_c), float(sb.roughness_beta), k_lo,
                              float(sb.roughness_k_hi))
@@ -164,8 +160,7 @@ def seabed_noise(cfg: Config, dt: float, ping_s: float) -> SeabedNoise:
     return SeabedNoise(
         q_dt=q_dt,
         rho=math.exp(-float(sb.harmonic_reversion) * dx),
-        tracker=bool(sb.slope_walk > 0.0),
-        trk_q_dt=[float(sb.depth_walk) ** 2 * dx, slope_var],
+        tracker=tracker,
         k_lo=k_lo,
         roughness_var=var,
         roughness_len=length,

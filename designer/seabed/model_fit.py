@@ -28,10 +28,7 @@ The fit, band by band:
    sum_i i^-2`` (the model's ``q_i = harmonic_walk / i``);
    steps 1 and 2 alternate (:data:`FIT_PASSES`), each on the spectrum less the other's
    model (the lines' Lorentzian tails reach into the walks' band);
-3. the tracker's depth (the depth below the vehicle, beyond its slope's integral) walks
-   with the mean depth and with every harmonic's coefficients (``cos^2 + sin^2 = 1``):
-   ``depth_walk^2 = m^2 + harmonic_walk^2 sum_i i^-2``;
-4. the roughness above the ride-over wavenumber: :func:`.analysis.roughness_fit` of the
+3. the roughness above the ride-over wavenumber: :func:`.analysis.roughness_fit` of the
    spectrum itself. The line and the walks are models of their own bands; their far
    tails (a line's ``k^-2``) are not claimed: subtracted from a real seabed's steeper
    spectrum (``k^-3`` to ``k^-4``) they would leave no roughness at all.
@@ -85,7 +82,6 @@ class SeabedFit:
     harmonic_walk: float
     harmonic_reversion: float
     slope_walk: float
-    depth_walk: float
     roughness: Roughness
     band_variance: float
     walk_bins: int
@@ -94,7 +90,7 @@ class SeabedFit:
         """The ``[seabed]`` keys it sets."""
         return {"mean_walk": self.mean_walk, "harmonic_walk": self.harmonic_walk,
                 "harmonic_reversion": self.harmonic_reversion, "slope_walk": self.slope_walk,
-                "depth_walk": self.depth_walk, "roughness_c": self.roughness.c,
+                "roughness_c": self.roughness.c,
                 "roughness_beta": self.roughness.beta}
 
 
@@ -180,7 +176,6 @@ def seabed_fit(spectrum: Spectrum, N: int, T_x: float, k_lo: float, k_hi: float)
         else:
             r = hw = 0.0
     return SeabedFit(mean_walk=mw, harmonic_walk=hw, harmonic_reversion=r, slope_walk=sw,
-                     depth_walk=math.sqrt(mw * mw + hw * hw * inv_sq),
                      roughness=roughness_fit(spectrum, k_lo, k_hi),
                      band_variance=p_sum, walk_bins=nbins)
 
