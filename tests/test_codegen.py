@@ -640,7 +640,8 @@ def _closed_loop_checks(design: Design, builds: Builds, seabed: Callable[[float]
     one_out, one_next = _one_step(params, snaps, cf["meas"])
     e_step = _rel(cf["out"][:, :2], one_out[:, :2])
     c_next = np.array([np.concatenate([[s["eta1"][0] + s["z_ref"]], s["eta1"][1:],
-                                       [s["eta2"][0] + s["z_ref"]], s["eta2"][1:]])
+                                       [s["eta2"][0] + s["z_ref"]],
+                                       s["eta2"][1:int(params["n_xi"])]])
                        for s in snaps[1:]])
     e_step_state = _rel(c_next, one_next[:-1])
     assert e_step <= TOL_FLOAT, e_step
