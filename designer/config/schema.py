@@ -387,7 +387,8 @@ class RangeObserver:
         deviations shallower than its estimate (safety while the filter converges).
     gate_sigmas : float
         A sample whose innovation exceeds ``max(safety.gate_m, gate_sigmas sqrt(S))``
-        is an outlier (``S``: the innovation variance).
+        is an outlier (``S``: the innovation variance; on the echo-sounder path with the
+        echo's dating error within ``safety.latency_margin_s`` added).
     pitch_sigma_deg : float
         Standard deviation (deg) of the direction the echo is placed with when the
         vehicle has no AHRS (the observer's own pitch estimate). The range noise the

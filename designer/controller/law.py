@@ -9,7 +9,7 @@ import math
 from typing import TYPE_CHECKING
 
 from .safety import clearance, clr_cell, clr_row, footprint_pitch
-from .table import _basis
+from .table import basis
 
 if TYPE_CHECKING:
     from .reference import ReferenceController
@@ -58,7 +58,7 @@ def plane(c: ReferenceController, b: float) -> tuple[float, float, float]:
     nodes (``bf_plane``; :func:`..params._plane_params`)."""
     r = c.plane_reach
     b = r if b > r else (-r if b < -r else b)
-    lb = _basis(b, c.plane_nodes, c.plane_weights, c.plane_tol)
+    lb = basis(b, c.plane_nodes, c.plane_weights, c.plane_tol)
     v = c.plane_values
     o0 = 0.0
     o1 = 0.0

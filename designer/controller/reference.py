@@ -69,19 +69,19 @@ Signals: ``depth`` (m, positive down), ``altitude`` (m above the seabed),
    anything still out of range (NaN) by ``q_r = 0``, ``u_r = V_d``.
 
 The echo-sounder path (``bf_init_range`` / ``bf_step_range``, :meth:`init_range`,
-:meth:`step_range`; design notes, item 15) shares steps 1, 2 and 5 to 8 and replaces
-3 and 4: the depth and the pitch used (the AHRS's, else ``eta_theta``) enter a
-history of ``hist`` periods; the exo-state and its covariance are predicted by
-``Phi``, ``exp(S dt)`` damped by the seabed model's reversion (docs/seabed-model.md);
-a valid range (finite, ``0 < r < range_max``) is dated back by
-its latency, placed at ``d`` ahead and depth ``z_p + r cos(phi)``
-(:mod:`bottomfollow.designer.design.range_observer`), gated at
-``max(gate_m, gate_sigmas sqrt(s))`` and used in a Kalman update whose correction
-is spread over the interval since the last accepted sample; ``BF_MODEL_RUN`` echoes
-gated in a row that agree with each other re-seed the estimator on the last (the model
-test, docs/seabed-model.md); the altitude floor acts on
-``F eta2`` less ``floor_sigmas`` standard deviations; the clearance barrier
-(:mod:`.safety`) ends the law of both paths.
+:meth:`step_range`; design notes, item 15) shares steps 1, 2 and 5 to 8 and replaces 3 and
+4: the depth and the pitch used (the AHRS's, else ``eta_theta``) enter a history of ``hist``
+periods; the exo-state and its covariance are predicted by ``Phi``, ``exp(S dt)`` damped by
+the seabed model's reversion (docs/seabed-model.md); a valid range (finite,
+``0 < r < range_max``) is dated back by its latency, placed at ``d`` ahead and depth
+``z_p + r cos(phi)`` (:mod:`bottomfollow.designer.design.range_observer`), gated at
+``max(gate_m, gate_sigmas sqrt(s + gl^2))`` (``gl`` its dating error), its variance
+inflated to ``(nu / gate_sigmas)^2`` beyond the statistical gate unless the echo before was
+as far off on the same side, and used in a Kalman update whose correction is spread over
+the interval since the last accepted sample; ``BF_MODEL_RUN`` echoes gated in a row that
+agree with each other re-seed the estimator on the last (the model test,
+docs/seabed-model.md); the altitude floor acts on ``F eta2`` less ``floor_sigmas`` standard
+deviations; the clearance barrier (:mod:`.safety`) ends the law of both paths.
 """
 
 from __future__ import annotations

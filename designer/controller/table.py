@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 
-def _basis(x: float, nodes: list[float], wts: list[float], tol: float) -> list[float]:
+def basis(x: float, nodes: list[float], wts: list[float], tol: float) -> list[float]:
     """Barycentric Lagrange basis at ``x`` (cardinal at a node), as ``bf_basis`` in C."""
     n = len(nodes)
     for j in range(n):
@@ -116,7 +116,7 @@ class ReferenceTable:
                 clamped = True
         r = math.sqrt(a * a + b * b)
         phi = math.atan2(a, b)
-        lr = _basis(r, self.r_nodes, self.r_weights, self.r_tol)
+        lr = basis(r, self.r_nodes, self.r_weights, self.r_tol)
         phi1 = 0.0
         for k in range(len(lr)):
             phi1 = phi1 + lr[k] * self.phi1[k]
@@ -127,7 +127,7 @@ class ReferenceTable:
         if s >= self.pi:
             s = s - self.pi
             sign = -1.0
-        ls = _basis(s, self.s_nodes, self.s_weights, self.s_tol)
+        ls = basis(s, self.s_nodes, self.s_weights, self.s_tol)
         # contract s, then r; add.accumulate sums left to right like the C loops,
         # so the double results are bitwise identical
         inner = np.add.accumulate(self.V * np.asarray(ls), axis=2)[:, :, -1]
@@ -150,7 +150,7 @@ class ReferenceTable:
                 xj = -hw
                 clamped = True
             xs.append(xj)
-            lb = _basis(xj / hw, self.nodes, self.weights, self.tol)
+            lb = basis(xj / hw, self.nodes, self.weights, self.tol)
             # even/odd basis: e_k = l_k + l_{n-1-k} (centre alone), o_k = l_k - l_{n-1-k}
             b = [0.0] * n
             for k in range(n // 2):
